@@ -1,0 +1,1 @@
+"""Identification and controller design (plain numpy/scipy/python-control; no FMI imports)."""

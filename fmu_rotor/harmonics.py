@@ -1,0 +1,125 @@
+"""Harmonic analysis of rotor loads over one revolution.
+
+With ``N`` samples equally spaced in azimuth over one whole revolution, the rectangle rule
+``f_nc = (2/N) sum f_k cos(n psi_k)`` is exact for every harmonic below ``N - n`` of a periodic
+signal (discrete orthogonality), so the sliding window below returns the Fourier coefficients of
+eq. (11) of the paper exactly once the response is periodic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def window_harmonics(samples: np.ndarray, psi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fourier coefficients of order ``n`` of samples covering one whole revolution.
+
+    Parameters
+    ----------
+    samples : array (N, ...) 
+        Signal values at azimuths ``psi`` (rad), equally spaced over one revolution.
+    psi : array (N,)
+    n : int
+        Harmonic order (0 gives the mean in the first output and zeros in the second).
+
+    Returns
+    -------
+    (cos, sin) coefficients, shaped like ``samples[0]``.
+    """
+    samples = np.asarray(samples, dtype=float)
+    N = samples.shape[0]
+    if n == 0:
+        return samples.mean(axis=0), np.zeros(samples.shape[1:])
+    c = np.cos(n * psi).reshape((N,) + (1,) * (samples.ndim - 1))
+    s = np.sin(n * psi).reshape((N,) + (1,) * (samples.ndim - 1))
+    return 2.0 / N * (samples * c).sum(axis=0), 2.0 / N * (samples * s).sum(axis=0)
+
+
+def sliding_harmonics(signal: np.ndarray, psi: np.ndarray, n: int,
+                      samples_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sliding one-revolution harmonic analysis of a sampled history.
+
+    Element ``k`` uses samples ``k - N + 1 .. k`` (``N = samples_per_rev``); the first
+    ``N - 1`` elements, which lack a whole revolution, are NaN.
+
+    Parameters
+    ----------
+    signal, psi : array (L,)
+        Samples and the reference-blade azimuth (rad), equally spaced in time.
+    n : int
+        Harmonic order; 0 gives the running mean.
+    samples_per_rev : int
+
+    Returns
+    -------
+    (cos, sin) : arrays (L,)
+    """
+    signal = np.asarray(signal, dtype=float)
+    N = int(samples_per_rev)
+    L = signal.shape[0]
+    out_c = np.full(L, np.nan)
+    out_s = np.full(L, np.nan)
+    if L < N:
+        return out_c, out_s
+    box = np.ones(N)
+    if n == 0:
+        out_c[N - 1:] = np.convolve(signal, box, "valid") / N
+        out_s[N - 1:] = 0.0
+    else:
+        out_c[N - 1:] = 2.0 / N * np.convolve(signal * np.cos(n * psi), box, "valid")
+        out_s[N - 1:] = 2.0 / N * np.convolve(signal * np.sin(n * psi), box, "valid")
+    return out_c, out_s
+
+
+class SlidingWindow:
+    """Ring buffer of the last revolution of several channels, for step-by-step harmonics.
+
+    The buffer is plain numpy data (``buffer``, ``psi``, ``count``, ``head``) so that an owner
+    (e.g. an FMU adapter) can save and restore it with its state.
+    """
+
+    def __init__(self, samples_per_rev: int, n_channels: int):
+        self.N = int(samples_per_rev)
+        self.buffer = np.zeros((self.N, n_channels))
+        self.psi = np.zeros(self.N)
+        self.count = 0
+        self.head = 0
+
+    def push(self, values: np.ndarray, psi: float) -> None:
+        """Append one sample (all channels) taken at reference azimuth ``psi``."""
+        self.buffer[self.head] = values
+        self.psi[self.head] = psi
+        self.head = (self.head + 1) % self.N
+        self.count = min(self.count + 1, self.N)
+
+    def push_many(self, values: np.ndarray, psi: np.ndarray) -> None:
+        """Append a block of samples (rows of ``values``)."""
+        for v, p in zip(values[-self.N:], psi[-self.N:]):
+            self.push(v, p)
+
+    @property
+    def full(self) -> bool:
+        """True once a whole revolution is in the buffer."""
+        return self.count == self.N
+
+    def harmonics(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Coefficients of order ``n`` over the buffered revolution (partial until ``full``)."""
+        if self.count == 0:
+            z = np.zeros(self.buffer.shape[1])
+            return z, z.copy()
+        if self.full:
+            return window_harmonics(self.buffer, self.psi, n)
+        idx = (self.head - self.count + np.arange(self.count)) % self.N
+        return window_harmonics(self.buffer[idx], self.psi[idx], n)
+
+    def get_state(self) -> tuple:
+        """Copy of the internal data."""
+        return (self.buffer.copy(), self.psi.copy(), self.count, self.head)
+
+    def set_state(self, state: tuple) -> None:
+        """Restore data returned by :meth:`get_state`."""
+        b, p, c, h = state
+        self.buffer[...] = b
+        self.psi[...] = p
+        self.count = int(c)
+        self.head = int(h)

@@ -1,0 +1,486 @@
+"""Numba kernels of the four-blade rotor: blade dynamics, aerodynamics, hub loads, RK4.
+
+Stateless: ``rotor_eval(t, x, u, op, K, xdot, loads)`` evaluates the state derivative and the
+hub loads of the full rotor; ``rk4_run`` steps it with a fixed step.  No pythonfmu or fmpy
+here, and no state is kept between calls.
+
+Conventions (all SI, angles in rad)
+-----------------------------------
+* Shaft frame S: x aft (towards the tail), y starboard, z up; the rotor turns counter-clockwise
+  seen from above, blade azimuth psi = 0 over the tail, psi = 90 deg advancing on starboard.
+* Hub frame H of a blade (rotating): x_H = (sin psi, -cos psi, 0) aft along the chord, y_H =
+  (cos psi, sin psi, 0) radially out, z_H up.
+* Kinematic chain, hub to tip: flap hinge at e_beta (rotation beta about x_H, tip up positive),
+  lag hinge at e_zeta (rotation zeta about the flapped z axis, lead positive), pitch bearing at
+  e_theta (rotation Theta = theta + vartheta about the span axis, nose up positive).  theta is the
+  elastic pitch (spring K_theta) and vartheta = theta_0 + theta_1c cos psi + theta_1s sin psi the
+  swashplate input.
+* Blade body frame P: x aft along the chord, y along the span, z normal to the chord.
+* State of blade i (i = 0..3, azimuth psi + i pi/2): x[6i:6i+6] = beta, zeta, theta and their
+  rates.  Inputs u = (theta_0, theta_1c, theta_1s, eta_4c, eta_4s).  Operating point
+  op = (V [m/s], alpha_shaft [rad, forward tilt positive], lambda_i [induced inflow ratio]).
+
+The equations of motion are Kane's equations of the rigid blade with the exact kinematics above,
+identical to Lagrange's equations from the kinetic and potential energies (``derivation.py``
+checks this symbolically).  The aerodynamics is quasi-steady blade-element theory with
+small-angle section aerodynamics, so every span integrand is a polynomial in r of degree <= 5 on
+each piece of the span; three-point Gauss-Legendre per piece integrates it exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .params import PARAM_INDEX, RotorParams
+from .theodorsen import flap_constants
+
+N_STATE = 24
+N_INPUT = 5
+N_OP = 3
+
+# ------------------------------------------------------------------ packed constants layout
+_P = PARAM_INDEX
+R_ = _P["R_m"]
+R1_ = _P["R1_m"]
+R2_ = _P["R2_m"]
+EB_ = _P["e_beta_m"]
+EZ_ = _P["e_zeta_m"]
+ET_ = _P["e_theta_m"]
+EA_ = _P["e_air_m"]
+YC_ = _P["y_c_m"]
+XC_ = _P["x_c_m"]
+XA_ = _P["x_aero_m"]
+CH_ = _P["chord_m"]
+MB_ = _P["m_blade_kg"]
+KB_ = _P["K_beta_Nm_rad"]
+CB_ = _P["C_beta_Nms_rad"]
+KZ_ = _P["K_zeta_Nm_rad"]
+CZ_ = _P["C_zeta_Nms_rad"]
+KT_ = _P["K_theta_Nm_rad"]
+CT_ = _P["C_theta_Nms_rad"]
+IB_ = _P["I_b_kgm2"]
+IT_ = _P["I_theta_kgm2"]
+OM_ = _P["omega_rad_s"]
+RHO_ = _P["rho_kg_m3"]
+A_ = _P["lift_slope_rad"]
+CD0_ = _P["Cd0"]
+CD2_ = _P["Cd2"]
+CM0_ = _P["Cm0"]
+BP_ = _P["precone_rad"]
+TW_ = _P["twist_rad"]
+_NP = len(_P)
+FL_CL_ = _NP + 0  # circulatory steady flap lift per rad, (a / 2 pi) 2 T10
+FL_T11_ = _NP + 1  # circulatory flap-rate lift, (a / 2 pi) T11
+FL_T4_ = _NP + 2  # non-circulatory flap-rate lift, T4
+FL_T1_ = _NP + 3  # non-circulatory flap-acceleration lift, T1
+FL_CM_ = _NP + 4  # quarter-chord moment per rad, -(T4 + T10) / 2
+N_K = _NP + 5
+
+# loads layout
+L_FZ = 0  # total vertical aerodynamic force (paper eq. 10 summed), N
+L_FX = 1  # hub force, shaft x (aft), from blade root loads, N
+L_FY = 2  # hub force, shaft y (starboard), N
+L_FZHUB = 3  # hub force, shaft z (up), from root loads (aero + inertial), N
+L_MX = 4  # hub moment about shaft x (positive: starboard side up), N m
+L_MY = 5  # hub moment about shaft y (positive: nose up), N m
+L_MZ = 6  # hub moment about shaft z (rotor torque reaction), N m
+L_FZB = 7  # 7..10: vertical aerodynamic force of each blade, N
+L_ETA = 11  # 11..14: flap deflection of each blade, rad
+L_THETA = 15  # 15..18: total pitch Theta of each blade, rad
+N_LOADS = 19
+
+LOAD_NAMES = ("Fz", "Fx", "Fy", "Fz_hub", "Mx", "My", "Mz",
+              "Fz_1", "Fz_2", "Fz_3", "Fz_4", "eta_1", "eta_2", "eta_3", "eta_4",
+              "Theta_1", "Theta_2", "Theta_3", "Theta_4")
+
+# Gauss-Legendre rules on [-1, 1]: two points (exact to degree 3: the untwisted blade) and three
+# points (exact to degree 5: first-order twist adds two degrees).
+_GL2_X = np.array([-1.0 / math.sqrt(3.0), 1.0 / math.sqrt(3.0), 0.0])
+_GL2_W = np.array([1.0, 1.0, 0.0])
+_GL3_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
+_GL3_W = np.array([5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
+
+
+def kernel_constants(params: RotorParams) -> np.ndarray:
+    """Pack ``params`` and the derived flap constants into the array the kernels read."""
+    fc = flap_constants(params.flap_chord_m / params.chord_m)
+    k = params.lift_slope_rad / (2.0 * math.pi)
+    extra = [k * fc.dCl_ddelta, k * fc.T11, fc.T4, fc.T1, fc.dCm_c4_ddelta]
+    return np.concatenate([params.as_array(), np.array(extra)])
+
+
+# ------------------------------------------------------------------ small vector helpers
+@njit(cache=True, fastmath=True, inline="always")
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _axpy(s, a, b):
+    """s * a + b."""
+    return (s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2])
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _imul(Ib, dI, e, v):
+    """Inertia dyadic of the blade times v: Ib v + (I_theta - Ib) e (e . v), e = span axis."""
+    return _axpy(dI * _dot(e, v), e, _scale(Ib, v))
+
+
+@njit(cache=True, fastmath=True)
+def _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K):
+    """Quasi-steady section loads per unit span in the blade frame P.
+
+    ``wx``/``wz``: air velocity relative to the section, chordwise (aft) and normal (up).
+    Returns (Fx, Fz, My): chordwise force (aft), normal force (up), pitching moment about
+    the span axis through the aerodynamic centre (nose up), per metre of span.
+    Reverse flow (wx < 0) is handled by |wx| and sign(wx): normal force a |wx| wz, drag along the
+    flow; the caller splits the span where wx changes sign, so each piece stays polynomial.
+    """
+    c = K[CH_]
+    a = K[A_]
+    q = 0.5 * K[RHO_] * c
+    sg = 1.0 if wx >= 0.0 else -1.0
+    ax = abs(wx)
+    tau = K[TW_] * (r / K[R_] - 0.75)
+    wzt = wz + tau * wx  # first order in the twist angle
+    fz = q * (a + K[CD0_]) * ax * wzt
+    fx = q * (K[CD0_] * ax * wx + (K[CD2_] - a) * sg * wzt * wzt)
+    my = q * c * K[CM0_] * ax * wx
+    if in_flap:
+        b = 0.5 * c
+        # circulatory part: normal to the flow (tilted by the inflow angle)
+        fz += q * (K[FL_CL_] * eta * ax * wx + K[FL_T11_] * b * eta_d * ax)
+        fx -= q * (K[FL_CL_] * eta * ax * wzt + K[FL_T11_] * b * eta_d * sg * wzt)
+        # non-circulatory part: normal to the chord
+        fz += q * (-K[FL_T4_] * b * eta_d * ax - K[FL_T1_] * b * b * eta_dd)
+        my += q * c * K[FL_CM_] * eta * ax * wx
+    fx -= tau * fz
+    return fx, fz, my
+
+
+@njit(cache=True, fastmath=True)
+def _geometry(psi, beta, zeta, theta, u, K):
+    """Frames and hinge points of one blade in its hub frame H, and the prescribed inputs.
+
+    Returns g1, g2, g3 (flap, lag and pitch axes; g3 is also the span axis), ex, ez (chord and
+    normal axes), PF, PL, PP (flap hinge, lag hinge, pitch bearing), Theta, vartheta',
+    vartheta'', eta, eta', eta'', cos psi, sin psi.
+    """
+    om = K[OM_]
+    cps, sps = math.cos(psi), math.sin(psi)
+    # swashplate pitch and its time derivatives (constant harmonic inputs)
+    vth = u[0] + u[1] * cps + u[2] * sps
+    vth_d = om * (-u[1] * sps + u[2] * cps)
+    vth_dd = -om * om * (u[1] * cps + u[2] * sps)
+    Th = theta + vth
+    # flap deflection of this blade and its derivatives
+    c4, s4 = math.cos(4.0 * psi), math.sin(4.0 * psi)
+    eta = u[3] * c4 + u[4] * s4
+    eta_d = 4.0 * om * (-u[3] * s4 + u[4] * c4)
+    eta_dd = -16.0 * om * om * eta
+
+    cb, sb = math.cos(beta), math.sin(beta)
+    cz, sz = math.cos(zeta), math.sin(zeta)
+    cT, sT = math.cos(Th), math.sin(Th)
+    g1 = (1.0, 0.0, 0.0)
+    g2 = (0.0, -sb, cb)
+    g3 = (-sz, cb * cz, sb * cz)
+    abx = (cz, cb * sz, sb * sz)
+    ex = (cT * abx[0] - sT * g2[0], cT * abx[1] - sT * g2[1], cT * abx[2] - sT * g2[2])
+    ez = (sT * abx[0] + cT * g2[0], sT * abx[1] + cT * g2[1], sT * abx[2] + cT * g2[2])
+    d1 = K[EZ_] - K[EB_]
+    d2 = K[ET_] - K[EZ_]
+    PF = (0.0, K[EB_], 0.0)
+    PL = (0.0, K[EB_] + d1 * cb, d1 * sb)
+    PP = _axpy(d2, g3, PL)
+    return (g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps)
+
+
+@njit(cache=True, fastmath=True)
+def _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot, eta, eta_d, eta_dd,
+                op, K, glx, glw, ngl, split):
+    """Aerodynamic generalised forces and resultant loads of one blade.
+
+    Integrates the section loads over [e_air, R1], [R1, R2] (flap) and [R2, R] with the
+    ``ngl``-point rule ``glx``/``glw`` on [-1, 1]; with ``split`` each piece is cut where the
+    chordwise velocity changes sign (reverse flow), so the integrand is a polynomial on each part.
+
+    Returns
+    -------
+    Q_beta, Q_zeta, Q_theta, F (H frame), M about the hub centre (H frame)
+    """
+    om = K[OM_]
+    Wz = (0.0, 0.0, om)
+    V, alpha, lam = op[0], op[1], op[2]
+    vair = (V * math.cos(alpha) * sps, V * math.cos(alpha) * cps,
+            -(V * math.sin(alpha) + lam * om * K[R_]))
+    p0 = _axpy(K[XA_], ex, _axpy(-K[ET_], g3, PP))  # aero point extrapolated to r = 0
+    r0_PF = _sub(p0, PF)
+    r0_PL = _sub(p0, PL)
+    r0_PP = _sub(p0, PP)
+    # inertial velocity of the aero point: v(r) = v0 + r * vslope
+    pd0 = _axpy(bd, _cross(g1, r0_PF), _axpy(zd, _cross(g2, r0_PL), _scale(Thd, _cross(g3, r0_PP))))
+    v0 = _add(pd0, _cross(Wz, p0))
+    vsl = _cross(w_tot, g3)
+    w0 = _sub(vair, v0)
+    wx0, wz0 = _dot(ex, w0), _dot(ez, w0)
+    wx1, wz1 = -_dot(ex, vsl), -_dot(ez, vsl)
+    # partial velocities J_j(r) = J_j0 + r * J_j1
+    J10 = _cross(g1, r0_PF)
+    J20 = _cross(g2, r0_PL)
+    J30 = _cross(g3, r0_PP)
+    J11 = _cross(g1, g3)
+    J21 = _cross(g2, g3)
+    Qa1 = 0.0
+    Qa2 = 0.0
+    Qa3 = 0.0
+    Fa = (0.0, 0.0, 0.0)
+    Ma = (0.0, 0.0, 0.0)
+    # span pieces: [e_air, R1], [R1, R2] (flap), [R2, R]; each split where wx changes sign
+    bounds = (K[EA_], K[R1_], K[R2_], K[R_])
+    for seg in range(3):
+        ra = bounds[seg]
+        rb = bounds[seg + 1]
+        in_flap = seg == 1
+        rs = ra
+        if split and wx1 != 0.0:
+            rstar = -wx0 / wx1
+            if ra < rstar < rb:
+                rs = rstar
+        npiece = 2 if rs > ra else 1
+        for piece in range(npiece):
+            if npiece == 1:
+                lo, hi = ra, rb
+            elif piece == 0:
+                lo, hi = ra, rs
+            else:
+                lo, hi = rs, rb
+            half = 0.5 * (hi - lo)
+            mid = 0.5 * (hi + lo)
+            for k in range(ngl):
+                r = mid + half * glx[k]
+                wgt = half * glw[k]
+                wx = wx0 + r * wx1
+                wz = wz0 + r * wz1
+                fx, fz, my = _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K)
+                F = _axpy(fx, ex, _scale(fz, ez))
+                M = _scale(my, g3)
+                Qa1 += wgt * (_dot(_axpy(r, J11, J10), F) + _dot(g1, M))
+                Qa2 += wgt * (_dot(_axpy(r, J21, J20), F) + _dot(g2, M))
+                Qa3 += wgt * (_dot(J30, F) + _dot(g3, M))
+                Fa = _axpy(wgt, F, Fa)
+                pr = _axpy(r, g3, p0)
+                Ma = _axpy(wgt, _add(_cross(pr, F), M), Ma)
+
+    return Qa1, Qa2, Qa3, Fa, Ma
+
+
+@njit(cache=True)
+def blade_span_loads(psi, beta, zeta, theta, bd, zd, thd, u, op, K, glx, glw, split):
+    """Aerodynamic loads of one blade with a given span quadrature (for verification).
+
+    Same as the loads inside :func:`blade_eval`, but integrated with the rule ``glx``/``glw``
+    (nodes and weights on [-1, 1]) on every piece of the span.  Returns
+    (Q_beta, Q_zeta, Q_theta, Fx_H, Fy_H, Fz_H, Mx_H, My_H, Mz_H).
+    """
+    geo = _geometry(psi, beta, zeta, theta, u, K)
+    g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps = geo
+    Thd = thd + vth_d
+    w_rel = _axpy(bd, g1, _axpy(zd, g2, _scale(Thd, g3)))
+    w_tot = _add(w_rel, (0.0, 0.0, K[OM_]))
+    q1, q2, q3, F, M = _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot,
+                                   eta, eta_d, eta_dd, op, K, glx, glw, glx.shape[0], split)
+    return q1, q2, q3, F[0], F[1], F[2], M[0], M[1], M[2]
+
+
+@njit(cache=True, fastmath=True)
+def blade_eval(psi, beta, zeta, theta, bd, zd, thd, u, op, K):
+    """Accelerations and hub loads of one blade.
+
+    Parameters
+    ----------
+    psi : float
+        Azimuth of this blade (rad).
+    beta, zeta, theta, bd, zd, thd : float
+        Flap, lag and elastic pitch angles of the blade and their rates.
+    u : array (5,)
+        theta_0, theta_1c, theta_1s, eta_4c, eta_4s.
+    op : array (3,)
+        V, alpha_shaft, lambda_i.
+    K : array
+        ``kernel_constants``.
+
+    Returns
+    -------
+    tuple of 12 floats
+        beta'', zeta'', theta''; force on the hub (S frame, 3); moment on the hub about the hub
+        centre (S frame, 3); vertical aerodynamic force; eta; Theta.
+    """
+    om = K[OM_]
+    geo = _geometry(psi, beta, zeta, theta, u, K)
+    g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps = geo
+    Thd = thd + vth_d
+    Wz = (0.0, 0.0, om)
+    w_rel = _axpy(bd, g1, _axpy(zd, g2, _scale(Thd, g3)))
+    w_tot = _add(w_rel, Wz)
+
+    if K[TW_] == 0.0:
+        Qa1, Qa2, Qa3, Fa, Ma = _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd,
+                                            Thd, w_tot, eta, eta_d, eta_dd, op, K,
+                                            _GL2_X, _GL2_W, 2, True)
+    else:
+        Qa1, Qa2, Qa3, Fa, Ma = _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd,
+                                            Thd, w_tot, eta, eta_d, eta_dd, op, K,
+                                            _GL3_X, _GL3_W, 3, True)
+
+    # --------------------------------------------------------------- inertia (Kane)
+    m = K[MB_]
+    pc = _axpy(K[XC_], ex, _axpy(K[YC_] - K[ET_], g3, PP))
+    rc_PF = _sub(pc, PF)
+    rc_PL = _sub(pc, PL)
+    rc_PP = _sub(pc, PP)
+    J1 = _cross(g1, rc_PF)
+    J2 = _cross(g2, rc_PL)
+    J3 = _cross(g3, rc_PP)
+    pcd = _axpy(bd, J1, _axpy(zd, J2, _scale(Thd, J3)))
+    # velocity-product part of the relative acceleration, sum p_jk qd_j qd_k
+    s = _scale(bd * bd, _cross(g1, J1))
+    s = _axpy(zd * zd, _cross(g2, J2), s)
+    s = _axpy(Thd * Thd, _cross(g3, J3), s)
+    s = _axpy(2.0 * bd * zd, _cross(g1, J2), s)
+    s = _axpy(2.0 * bd * Thd, _cross(g1, J3), s)
+    s = _axpy(2.0 * zd * Thd, _cross(g2, J3), s)
+    a_bias = _add(s, _add(_scale(2.0, _cross(Wz, pcd)), _cross(Wz, _cross(Wz, pc))))
+    wd_bias = _axpy(bd * zd, _cross(g1, g2), _cross(_axpy(bd, g1, _scale(zd, g2)), _scale(Thd, g3)))
+    wd_bias = _add(wd_bias, _cross(Wz, w_rel))
+    Ib, It = K[IB_], K[IT_]
+    dI = It - Ib
+
+    Iw = _imul(Ib, dI, g3, w_tot)
+    gyro = _add(_imul(Ib, dI, g3, wd_bias), _cross(w_tot, Iw))
+    Ig1 = _imul(Ib, dI, g3, g1)
+    Ig2 = _imul(Ib, dI, g3, g2)
+    Ig3 = _imul(Ib, dI, g3, g3)
+    m00 = m * _dot(J1, J1) + _dot(g1, Ig1)
+    m01 = m * _dot(J1, J2) + _dot(g1, Ig2)
+    m02 = m * _dot(J1, J3) + _dot(g1, Ig3)
+    m11 = m * _dot(J2, J2) + _dot(g2, Ig2)
+    m12 = m * _dot(J2, J3) + _dot(g2, Ig3)
+    m22 = m * _dot(J3, J3) + _dot(g3, Ig3)
+    rhs0 = Qa1 - K[KB_] * (beta - K[BP_]) - K[CB_] * bd - (m * _dot(J1, a_bias) + _dot(g1, gyro))
+    rhs1 = Qa2 - K[KZ_] * zeta - K[CZ_] * zd - (m * _dot(J2, a_bias) + _dot(g2, gyro))
+    rhs2 = Qa3 - K[KT_] * theta - K[CT_] * thd - (m * _dot(J3, a_bias) + _dot(g3, gyro))
+    # 3x3 symmetric positive definite solve (Cholesky, unrolled)
+    l00 = math.sqrt(m00)
+    l10 = m01 / l00
+    l20 = m02 / l00
+    l11 = math.sqrt(m11 - l10 * l10)
+    l21 = (m12 - l20 * l10) / l11
+    l22 = math.sqrt(m22 - l20 * l20 - l21 * l21)
+    y0 = rhs0 / l00
+    y1 = (rhs1 - l10 * y0) / l11
+    y2 = (rhs2 - l20 * y0 - l21 * y1) / l22
+    a3 = y2 / l22
+    a2 = (y1 - l21 * a3) / l11
+    a1 = (y0 - l10 * a2 - l20 * a3) / l00
+    # --------------------------------------------------------------- hub loads
+    acg = _axpy(a1, J1, _axpy(a2, J2, _axpy(a3, J3, a_bias)))
+    wd = _axpy(a1, g1, _axpy(a2, g2, _axpy(a3, g3, wd_bias)))
+    Fh = _sub(Fa, _scale(m, acg))
+    Mh = _sub(Ma, _add(_cross(pc, _scale(m, acg)), _add(_imul(Ib, dI, g3, wd), _cross(w_tot, Iw))))
+    # H -> S: x_H = (sin psi, -cos psi, 0), y_H = (cos psi, sin psi, 0)
+    return (a1, a2, a3 - vth_dd,
+            Fh[0] * sps + Fh[1] * cps, -Fh[0] * cps + Fh[1] * sps, Fh[2],
+            Mh[0] * sps + Mh[1] * cps, -Mh[0] * cps + Mh[1] * sps, Mh[2],
+            Fa[2], eta, Th)
+
+
+@njit(cache=True, fastmath=True)
+def rotor_eval(t, x, u, op, K, xdot, loads):
+    """Derivative of the 24-state rotor and its hub loads at time ``t``.
+
+    ``xdot`` (24,) and ``loads`` (``N_LOADS``,) are written.  Blade i has azimuth
+    ``Omega t + i pi / 2``.
+    """
+    om = K[OM_]
+    for i in range(N_LOADS):
+        loads[i] = 0.0
+    for i in range(4):
+        psi = om * t + 0.5 * math.pi * i
+        j = 6 * i
+        out = blade_eval(psi, x[j], x[j + 1], x[j + 2], x[j + 3], x[j + 4], x[j + 5], u, op, K)
+        xdot[j] = x[j + 3]
+        xdot[j + 1] = x[j + 4]
+        xdot[j + 2] = x[j + 5]
+        xdot[j + 3] = out[0]
+        xdot[j + 4] = out[1]
+        xdot[j + 5] = out[2]
+        loads[L_FX] += out[3]
+        loads[L_FY] += out[4]
+        loads[L_FZHUB] += out[5]
+        loads[L_MX] += out[6]
+        loads[L_MY] += out[7]
+        loads[L_MZ] += out[8]
+        loads[L_FZ] += out[9]
+        loads[L_FZB + i] = out[9]
+        loads[L_ETA + i] = out[10]
+        loads[L_THETA + i] = out[11]
+
+
+@njit(cache=True, fastmath=True)
+def rk4_run(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist):
+    """Advance ``x`` in place by ``nsteps`` RK4 steps of ``dt`` from ``t0``.
+
+    ``loads_hist`` (nsteps + 1, N_LOADS) and ``x_hist`` (nsteps + 1, 24) receive the loads and
+    states at t0, t0 + dt, ..., t0 + nsteps dt (row k at the start of step k, the last row at
+    the final state).
+    Time is kept as t0 + k dt (no accumulation drift).
+    """
+    n = x.shape[0]
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    xt = np.empty(n)
+    scratch = np.empty(N_LOADS)
+    for s in range(nsteps):
+        t = t0 + s * dt
+        x_hist[s, :] = x
+        rotor_eval(t, x, u, op, K, k1, loads_hist[s])
+        for i in range(n):
+            xt[i] = x[i] + 0.5 * dt * k1[i]
+        rotor_eval(t + 0.5 * dt, xt, u, op, K, k2, scratch)
+        for i in range(n):
+            xt[i] = x[i] + 0.5 * dt * k2[i]
+        rotor_eval(t + 0.5 * dt, xt, u, op, K, k3, scratch)
+        for i in range(n):
+            xt[i] = x[i] + dt * k3[i]
+        rotor_eval(t + dt, xt, u, op, K, k4, scratch)
+        for i in range(n):
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    x_hist[nsteps, :] = x
+    rotor_eval(t0 + nsteps * dt, x, u, op, K, k1, loads_hist[nsteps])
