@@ -83,7 +83,7 @@ def lagrange_equations():
     qdd = sp.symbols("beta_dd zeta_dd Theta_dd", real=True)
     th, thd = sp.symbols("th thd", real=True)
     subs = {}
-    for f, s0, s1, s2 in zip(qf, q, qd, qdd):
+    for f, s1, s2 in zip(qf, qd, qdd):
         subs[f.diff(t, 2)] = s2
         subs[f.diff(t)] = s1
     rep = {}
@@ -97,3 +97,96 @@ def lagrange_equations():
         e = e.subs(rep)
         out.append(sp.expand(e))
     return {"eqs": out, "q": q, "qd": qd, "qdd": qdd, "th": th, "thd": thd, "params": P}
+
+
+def seed_term_checks():
+    """Terms of the seed's eqs. (1)-(3) that are legible, against the derived equations.
+
+    Each entry compares one coefficient of the derived equation (a partial derivative at the
+    reference state beta = zeta = 0, rates and accelerations zero, at pitch Theta) with the
+    seed's term.  ``deviation`` is derived minus seed (zero where they agree); ``note`` says why
+    a non-zero deviation is the seed's (OCR or modelling) and not ours.
+
+    Returns
+    -------
+    list of dict with keys ``name``, ``derived``, ``seed``, ``deviation``, ``note``.
+    """
+    import sympy as sp
+
+    d = lagrange_equations()
+    P = d["params"]
+    b, z, T = d["q"]
+    bd, zd, Td = d["qd"]
+    bdd, zdd, Tdd = d["qdd"]
+    th = d["th"]
+    thd = d["thd"]
+    m, Ib, It, xc, yc, eb, ez, Om, Kb, Kz, Kt = (P[n] for n in (
+        "m", "I_b", "I_theta", "x_c", "y_c", "e_beta", "e_zeta", "Omega", "K_beta", "K_zeta",
+        "K_theta"))
+    flap, lag, pitch = d["eqs"]
+    ref = {b: 0, z: 0, bd: 0, zd: 0, Td: 0, bdd: 0, zdd: 0, Tdd: 0}
+
+    def at(e, pitch_angle=T):
+        return e.subs(ref).subs(T, pitch_angle)
+
+    no_spring = {th: 0, thd: 0}
+    S = sp.sin
+    C = sp.cos
+    rows = [
+        ("(2) flap inertia, beta''", at(flap.diff(bdd), 0), Ib + m * (yc - eb) ** 2, 0, ""),
+        ("(2) flap stiffness, beta", at(flap.diff(b), 0),
+         Kb + Om**2 * (Ib - It + m * yc * (yc - eb)), 0, ""),
+        ("(2) flap forcing by pitch, -m Omega^2 y_c x_c sin Theta",
+         at(flap).subs(no_spring) - at(flap, 0).subs(no_spring), -m * Om**2 * yc * xc * S(T), 0,
+         ""),
+        ("(2) flap-pitch inertia, Theta''", at(flap.diff(Tdd)), -m * (yc - eb) * xc * C(T), 0, ""),
+        ("(2) flap-lag inertia, zeta''", at(flap.diff(zdd)), m * xc**2 * C(T) * S(T), 0, ""),
+        ("(2) flap, zeta Theta''", at(flap.diff(z).diff(Tdd), 0), -(It + m * xc**2), 0, ""),
+        ("(2) flap gyroscopic, Theta'", at(flap.diff(Td)),
+         -(Om * (It + m * xc**2 * (1 - C(2 * T))) + m * xc**2 * Om), m * xc**2 * Om,
+         "the seed's extra -m x_c^2 Omega Theta' has no source: flap and pitch rates move the "
+         "offset mass vertically, and Omega x (vertical velocity) = 0, so no Coriolis term "
+         "couples them through m x_c^2; only the body inertia I_theta does."),
+        ("(2) flap Coriolis, beta zeta'", at(flap.diff(b).diff(zd), 0),
+         2 * Om * (Ib - It + m * (yc * (yc - ez - eb) + ez * eb)), It * Om,
+         "the exact rigid-body term is 2 Omega [I_b - I_theta/2 + m (y_c - e_zeta)(y_c - e_beta)]:"
+         " the seed's I_b - I_theta is an approximation (difference I_theta Omega, 0.1 % of the "
+         "term)."),
+        ("(1) lag inertia, zeta''", at(lag.diff(zdd), 0), Ib + m * (yc - ez) ** 2 + m * xc**2, 0,
+         ""),
+        ("(1) lag stiffness, zeta", at(lag.diff(z), 0), Kz + m * Om**2 * ez * (yc - ez), 0, ""),
+        ("(1) lag forcing, -m Omega^2 e_zeta x_c cos Theta", at(lag),
+         -m * Om**2 * ez * xc * C(T), 0,
+         "legible as -m Omega e_zeta x_c cos Theta: the OCR dropped the square of Omega "
+         "(dimensions need Omega^2)."),
+        ("(1) lag Coriolis, beta beta'", at(lag.diff(b).diff(bd), 0),
+         -2 * Om * (Ib - It + m * (yc * (yc - ez - eb) + ez * eb)), -It * Om,
+         "counterpart of the flap Coriolis term (same approximation in the seed)."),
+        ("(1) lag-pitch inertia, Theta''", at(lag.diff(Tdd)), m * xc * (yc - ez) * S(T), 0, ""),
+        ("(1) lag-flap inertia, beta''", at(lag.diff(bdd)), m * xc**2 * S(T) * C(T), 0, ""),
+        ("(1) lag Coriolis, beta'", at(lag.diff(bd)), 2 * m * Om * xc * (yc - ez),
+         2 * m * Om * xc * (yc - ez) * (S(T) - 1),
+         "the seed's 2 m Omega x_c (y_c - e_zeta) beta' lacks sin Theta: the Coriolis force of "
+         "flapping is in-plane only through the height -x_c sin Theta of the offset centre of "
+         "mass, so the term vanishes at Theta = 0."),
+        ("(3) pitch inertia, Theta''", at(pitch.diff(Tdd), 0), It + m * xc**2, 0, ""),
+        ("(3) propeller moment, m x_c^2 Omega^2 sin(2 Theta) / 2", at(pitch).subs(no_spring),
+         m * xc**2 * Om**2 / 2 * S(2 * T), 0, ""),
+        ("(3) pitch spring on theta", pitch.diff(th), Kt, 0, ""),
+        ("(3) pitch-flap inertia, beta''", at(pitch.diff(bdd)), -m * (yc - eb) * xc * C(T), 0, ""),
+        ("(3) pitch-lag inertia, zeta''", at(pitch.diff(zdd)), m * xc * (yc - ez) * S(T), 0, ""),
+        ("(3) pitch by flap, -m Omega^2 x_c y_c beta cos Theta", at(pitch.diff(b), 0),
+         -m * Om**2 * xc * yc, 0, ""),
+        ("(3) pitch by lag, m Omega^2 x_c e_zeta zeta sin Theta", at(pitch.diff(z)),
+         m * Om**2 * xc * ez * S(T), 0, ""),
+        ("(3) pitch, zeta beta''", at(pitch.diff(z).diff(bdd), 0), -(It + m * xc**2), 0, ""),
+        ("(3) pitch, zeta' sin 2 Theta", at(pitch.diff(zd)), m * xc**2 * Om * S(2 * T), 0, ""),
+        ("(3) pitch gyroscopic, beta'", at(pitch.diff(bd), 0), (It + m * xc**2) * Om,
+         -m * xc**2 * Om, "counterpart of the flap gyroscopic term (see there)."),
+        ("(3) pitch, zeta' beta'", at(pitch.diff(zd).diff(bd), 0), -(It + m * xc**2),
+         -m * xc**2,
+         "second-order term; the exact value is -(I_theta + 2 m x_c^2), the seed keeps one "
+         "m x_c^2 (0.05 of 0.30 kg m^2)."),
+    ]
+    return [{"name": n, "derived": a, "seed": s, "deviation": dev, "note": note}
+            for n, a, s, dev, note in rows]

@@ -16,7 +16,7 @@ def window_harmonics(samples: np.ndarray, psi: np.ndarray, n: int) -> tuple[np.n
 
     Parameters
     ----------
-    samples : array (N, ...) 
+    samples : array (N, ...)
         Signal values at azimuths ``psi`` (rad), equally spaced over one revolution.
     psi : array (N,)
     n : int

@@ -150,7 +150,7 @@ def _imul(Ib, dI, e, v):
     return _axpy(dI * _dot(e, v), e, _scale(Ib, v))
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K):
     """Quasi-steady section loads per unit span in the blade frame P.
 
@@ -249,17 +249,15 @@ def _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot, et
     w0 = _sub(vair, v0)
     wx0, wz0 = _dot(ex, w0), _dot(ez, w0)
     wx1, wz1 = -_dot(ex, vsl), -_dot(ez, vsl)
-    # partial velocities J_j(r) = J_j0 + r * J_j1
-    J10 = _cross(g1, r0_PF)
-    J20 = _cross(g2, r0_PL)
-    J30 = _cross(g3, r0_PP)
-    J11 = _cross(g1, g3)
-    J21 = _cross(g2, g3)
-    Qa1 = 0.0
-    Qa2 = 0.0
-    Qa3 = 0.0
-    Fa = (0.0, 0.0, 0.0)
-    Ma = (0.0, 0.0, 0.0)
+    # Section loads are accumulated as span moments of the chordwise/normal force and the
+    # pitching moment; the partial velocities J_j(r) = J_j0 + r J_j1 and the position
+    # p(r) = p0 + r g3 are affine in r, so the generalised forces and the hub moment follow
+    # exactly from these five integrals.
+    sfx = 0.0
+    sfz = 0.0
+    srfx = 0.0
+    srfz = 0.0
+    smy = 0.0
     # span pieces: [e_air, R1], [R1, R2] (flap), [R2, R]; each split where wx changes sign
     bounds = (K[EA_], K[R1_], K[R2_], K[R_])
     for seg in range(3):
@@ -284,18 +282,21 @@ def _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot, et
             for k in range(ngl):
                 r = mid + half * glx[k]
                 wgt = half * glw[k]
-                wx = wx0 + r * wx1
-                wz = wz0 + r * wz1
-                fx, fz, my = _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K)
-                F = _axpy(fx, ex, _scale(fz, ez))
-                M = _scale(my, g3)
-                Qa1 += wgt * (_dot(_axpy(r, J11, J10), F) + _dot(g1, M))
-                Qa2 += wgt * (_dot(_axpy(r, J21, J20), F) + _dot(g2, M))
-                Qa3 += wgt * (_dot(J30, F) + _dot(g3, M))
-                Fa = _axpy(wgt, F, Fa)
-                pr = _axpy(r, g3, p0)
-                Ma = _axpy(wgt, _add(_cross(pr, F), M), Ma)
-
+                fx, fz, my = _section_loads(r, wx0 + r * wx1, wz0 + r * wz1, eta, eta_d, eta_dd,
+                                            in_flap, K)
+                sfx += wgt * fx
+                sfz += wgt * fz
+                srfx += wgt * r * fx
+                srfz += wgt * r * fz
+                smy += wgt * my
+    F0 = _axpy(sfx, ex, _scale(sfz, ez))  # int F dr
+    F1 = _axpy(srfx, ex, _scale(srfz, ez))  # int r F dr
+    Mt = _scale(smy, g3)
+    Qa1 = _dot(_cross(g1, r0_PF), F0) + _dot(_cross(g1, g3), F1) + _dot(g1, Mt)
+    Qa2 = _dot(_cross(g2, r0_PL), F0) + _dot(_cross(g2, g3), F1) + _dot(g2, Mt)
+    Qa3 = _dot(_cross(g3, r0_PP), F0) + _dot(g3, Mt)
+    Fa = F0
+    Ma = _add(_add(_cross(p0, F0), _cross(g3, F1)), Mt)
     return Qa1, Qa2, Qa3, Fa, Ma
 
 

@@ -124,7 +124,8 @@ class RotorParams:
         if not self.flap_chord_m < self.chord_m:
             raise ValueError("flap_chord_m: must be smaller than chord_m")
         if abs(self.twist_rad) > math.radians(20):
-            raise ValueError("twist_rad: the first-order twist model is limited to |twist| <= 20 deg")
+            raise ValueError("twist_rad: the first-order twist model is limited to "
+                             "|twist| <= 20 deg")
 
     # ----------------------------------------------------------------- derived
     @property

@@ -234,7 +234,8 @@ def trim(model: RotorModel, speed_kt: float, *, guess: TrimResult | None = None,
     except np.linalg.LinAlgError as exc:
         raise TrimError(f"trim at {speed_kt:g} kt failed: singular trim Jacobian ({exc})") from exc
     raise TrimError(f"trim at {speed_kt:g} kt did not converge: relative residual "
-                    f"{float(np.linalg.norm(r)):.3g} after {maxiter} iterations (tolerance {tol:g})")
+                    f"{float(np.linalg.norm(r)):.3g} after {maxiter} iterations "
+                    f"(tolerance {tol:g})")
 
 
 def trim_all(model: RotorModel, speeds_kt=TRIM_SPEEDS_KT, progress=None) -> list[TrimResult]:

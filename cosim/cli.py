@@ -1,0 +1,226 @@
+"""``obc``: command line of the on-blade-control toolkit.
+
+Degrees and knots appear only here (arguments and printed tables); everything inside is SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+BUILD = Path("build")
+
+
+def _deg(x: float) -> float:
+    return math.degrees(x)
+
+
+def _write_json(path: Path, data) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2) + "\n")
+
+
+# ---------------------------------------------------------------------------- trim
+def cmd_trim(args) -> int:
+    from fmu_rotor.model import RotorModel
+    from fmu_rotor.trim import TrimError, trim_all
+
+    model = RotorModel(steps_per_rev=args.steps_per_rev)
+    print(f"Trimming at {', '.join(f'{v:g}' for v in args.speeds)} kt "
+          f"(moment trim, zero flap, {model.steps_per_rev} RK4 steps/rev)")
+    print(f"{'V [kt]':>7} {'theta_0':>8} {'theta_1c':>8} {'theta_1s':>8} {'alpha':>7} "
+          f"{'lambda_i':>8} {'Fz mean':>9} {'residual':>9} {'|Fz4|':>8}")
+    print(f"{'':>7} {'[deg]':>8} {'[deg]':>8} {'[deg]':>8} {'[deg]':>7} {'[-]':>8} "
+          f"{'[N]':>9} {'[-]':>9} {'[N]':>8}")
+    t0 = time.perf_counter()
+
+    def show(r):
+        print(f"{r.speed_kt:7.0f} {_deg(r.theta_0):8.3f} {_deg(r.theta_1c):8.3f} "
+              f"{_deg(r.theta_1s):8.3f} {_deg(r.alpha_shaft):7.3f} {r.lambda_i:8.5f} "
+              f"{r.Fz_mean:9.1f} {r.residual:9.1e} {r.Fz4_amplitude:8.2f}", flush=True)
+
+    try:
+        results = trim_all(model, args.speeds, progress=show)
+    except TrimError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    out = {
+        "description": "Trimmed EC-145 ATEF rotor, zero flap. Angles in rad, forces in N; "
+                       "x0 is the periodic state at psi = 0 (24 states: per blade beta, zeta, "
+                       "theta and rates).",
+        "steps_per_rev": model.steps_per_rev,
+        "conditions": [r.to_json() for r in results],
+    }
+    path = Path(args.out)
+    _write_json(path, out)
+    print(f"wrote {path} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def load_trim(path: Path, speed_kt: float, steps_per_rev: int):
+    """The trim of ``speed_kt`` from ``path`` if present and matching, else a fresh trim."""
+    from fmu_rotor.model import RotorModel
+    from fmu_rotor.trim import TrimResult, periodic_orbit, trim
+
+    model = RotorModel(steps_per_rev=steps_per_rev)
+    if path.exists():
+        data = json.loads(path.read_text())
+        if data.get("steps_per_rev") == steps_per_rev:
+            for c in data["conditions"]:
+                if abs(c["speed_kt"] - speed_kt) < 1e-9:
+                    keys = ("speed_kt", "theta_0", "theta_1c", "theta_1s", "alpha_shaft",
+                            "lambda_i", "Fz_mean", "residual", "Fz4c", "Fz4s", "iterations")
+                    r = TrimResult(**{k: c[k] for k in keys})
+                    import numpy as np
+
+                    r.orbit = periodic_orbit(model, r.u, r.operating_point(model),
+                                             np.array(c["x0"]))
+                    return model, r
+    return model, trim(model, speed_kt)
+
+
+# ---------------------------------------------------------------------------- run
+def cmd_run(args) -> int:
+    import numpy as np
+
+    from fmu_rotor.harmonics import sliding_harmonics
+
+    if not args.no_control:
+        print("note: the closed loop needs the H-infinity controller FMU, which this version "
+              "does not build yet; running the open-loop trimmed rotor instead.")
+    model, tr = load_trim(Path(args.trim), args.speed, args.steps_per_rev)
+    op = tr.operating_point(model)
+    res = model.simulate(tr.orbit.x0, tr.u, op, args.duration)
+    N = model.steps_per_rev
+    fz = res.load("Fz")
+    c4, s4 = sliding_harmonics(fz, res.psi, 4, N)
+    c0, _ = sliding_harmonics(fz, res.psi, 0, N)
+    amp = np.hypot(c4, s4)
+    last = slice(-N, None)
+    print(f"open loop at {args.speed:g} kt ({op.speed_m_s:.2f} m/s), {args.duration:g} s, "
+          f"trim theta_0 = {_deg(tr.theta_0):.3f} deg, "
+          f"alpha_shaft = {_deg(tr.alpha_shaft):.3f} deg")
+    print(f"  mean Fz       {np.nanmean(c0[last]):10.1f} N  (weight {model.params.weight_N:.1f} N)")
+    print(f"  4/rev Fz_4c   {np.nanmean(c4[last]):10.2f} N")
+    print(f"  4/rev Fz_4s   {np.nanmean(s4[last]):10.2f} N")
+    print(f"  4/rev |Fz_4|  {np.nanmean(amp[last]):10.2f} N  "
+          f"({100 * np.nanmean(amp[last]) / np.nanmean(c0[last]):.3f} % of the mean)")
+    fig_dir = Path(args.figures)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    path = fig_dir / f"openloop_{args.speed:g}kt.png"
+    _plot_open_loop(res, c4, s4, path, args.speed)
+    print(f"wrote {path}")
+    return 0
+
+
+def _plot_open_loop(res, c4, s4, path: Path, speed_kt: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    ax[0].plot(res.time, res.load("Fz") / 1e3, lw=0.8)
+    ax[0].set_ylabel("Fz [kN]")
+    ax[0].set_title(f"Open-loop trimmed rotor, {speed_kt:g} kt")
+    ax[0].grid(alpha=0.3)
+    ax[1].plot(res.time, c4, label="Fz_4c")
+    ax[1].plot(res.time, s4, label="Fz_4s")
+    ax[1].set_ylabel("4/rev Fz [N]")
+    ax[1].set_xlabel("time [s]")
+    ax[1].legend()
+    ax[1].grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------- analyze
+def cmd_analyze(args) -> int:
+    from fmu_rotor.analysis import blade_modes, flap_steps, table1_frequency_estimates
+
+    trims = []
+    for v in args.speeds:
+        model, tr = load_trim(Path(args.trim), v, args.steps_per_rev)
+        trims.append(tr)
+    hover = next((t for t in trims if t.speed_kt == 0.0), None)
+    report: dict = {"steps_per_rev": model.steps_per_rev}
+    if hover is not None:
+        op = hover.operating_point(model)
+        est = table1_frequency_estimates(model)
+        air = {m.dof: m for m in blade_modes(model, hover.u, op)}
+        vac = {m.dof: m for m in blade_modes(model, hover.u, op, in_vacuo=True)}
+        print("Blade frequencies at hover (rotating frame, per rev)")
+        print(f"{'mode':>8} {'Table-1 est.':>12} {'in vacuo':>9} {'in air':>9} {'damping':>8}")
+        rows = []
+        for d in ("flap", "lag", "torsion"):
+            print(f"{d:>8} {est[d]:12.3f} {vac[d].frequency_per_rev:9.3f} "
+                  f"{air[d].frequency_per_rev:9.3f} {air[d].damping_ratio:8.3f}")
+            rows.append({"mode": d, "table1_estimate_per_rev": est[d],
+                         "in_vacuo_per_rev": vac[d].frequency_per_rev,
+                         "in_air_damped_per_rev": air[d].frequency_per_rev,
+                         "in_air_natural_per_rev": air[d].natural_per_rev,
+                         "in_air_damping_ratio": air[d].damping_ratio})
+        report["blade_frequencies"] = rows
+    print("\nSteady 4/rev Fz change for a 1 deg flap step")
+    print(f"{'V [kt]':>7} {'input':>7} {'dFz_4c':>9} {'dFz_4s':>9} {'|dFz_4|':>9}  [N/deg]")
+    steps = []
+    for tr in trims:
+        for s in flap_steps(model, tr):
+            print(f"{s.speed_kt:7.0f} {s.input:>7} {s.dFz4c_N:9.1f} {s.dFz4s_N:9.1f} "
+                  f"{s.magnitude_N:9.1f}")
+            steps.append({"speed_kt": s.speed_kt, "input": s.input, "dFz4c_N": s.dFz4c_N,
+                          "dFz4s_N": s.dFz4s_N, "magnitude_N_per_deg": s.magnitude_N})
+    report["flap_steps"] = steps
+    path = Path(args.out)
+    _write_json(path, report)
+    print(f"wrote {path}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- main
+def build_parser() -> argparse.ArgumentParser:
+    from fmu_rotor.model import DEFAULT_STEPS_PER_REV
+    from fmu_rotor.trim import TRIM_SPEEDS_KT
+
+    ap = argparse.ArgumentParser(prog="obc", description=__doc__.splitlines()[0])
+    ap.add_argument("--steps-per-rev", type=int, default=DEFAULT_STEPS_PER_REV,
+                    help="RK4 steps per rotor revolution (default %(default)s)")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("trim", help="trim the rotor at the flight speeds, write build/trim.json")
+    p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT),
+                   metavar="KT", help="airspeeds in knots (default: hover to 100 kt)")
+    p.add_argument("--out", default=str(BUILD / "trim.json"))
+    p.set_defaults(func=cmd_trim)
+
+    p = sub.add_parser("run", help="simulate the trimmed rotor (main job)")
+    p.add_argument("--speed", type=float, default=100.0, metavar="KT",
+                   help="airspeed in knots (default %(default)s)")
+    p.add_argument("--duration", type=float, default=3.0, metavar="S",
+                   help="simulated seconds (default %(default)s)")
+    p.add_argument("--no-control", action="store_true", help="open loop")
+    p.add_argument("--trim", default=str(BUILD / "trim.json"),
+                   help="trim table to start from (trimmed on the fly when missing)")
+    p.add_argument("--figures", default=str(BUILD / "figures"))
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
+    p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
+    p.add_argument("--trim", default=str(BUILD / "trim.json"))
+    p.add_argument("--out", default=str(BUILD / "rotor_analysis.json"))
+    p.set_defaults(func=cmd_analyze)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
