@@ -182,6 +182,39 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- build-fmus
+def cmd_build_fmus(args) -> int:
+    from fmpy.validation import validate_fmu
+
+    from cosim.fmu_build import build_fmus
+
+    trim_path = Path(args.trim)
+    if not trim_path.exists():
+        print(f"{trim_path} missing: trimming first")
+        rc = cmd_trim(argparse.Namespace(speeds=list(_default_speeds()), out=str(trim_path),
+                                         steps_per_rev=args.steps_per_rev))
+        if rc:
+            return rc
+    t0 = time.perf_counter()
+    paths = build_fmus(Path(args.dest), trim_path)
+    for p in paths:
+        problems = validate_fmu(str(p))
+        status = "valid" if not problems else f"{len(problems)} problem(s)"
+        print(f"built {p} ({p.stat().st_size / 1e3:.0f} kB, fmpy validate_fmu: {status})")
+        for prob in problems:
+            print(f"  - {prob}")
+        if problems:
+            return 1
+    print(f"({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def _default_speeds():
+    from fmu_rotor.trim import TRIM_SPEEDS_KT
+
+    return TRIM_SPEEDS_KT
+
+
 # ---------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     from fmu_rotor.model import DEFAULT_STEPS_PER_REV
@@ -208,6 +241,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="trim table to start from (trimmed on the fly when missing)")
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("build-fmus", help="build build/EC145Rotor.fmu (FMI 2.0 co-simulation)")
+    p.add_argument("--dest", default=str(BUILD))
+    p.add_argument("--trim", default=str(BUILD / "trim.json"),
+                   help="trim table bundled in the rotor FMU (made when missing)")
+    p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")

@@ -1,0 +1,163 @@
+"""Thin host side of FMI 2.0 co-simulation on fmpy's low-level ``FMU2Slave`` API.
+
+:class:`Slave` loads one FMU, keeps the FMU's log messages (status, category, text), maps
+variable names to value references and always frees the instance (context manager).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from ctypes import byref
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+try:  # fmpy's libc helpers
+    from fmpy.fmi2 import calloc, free
+except ImportError:  # pragma: no cover
+    from fmpy import calloc, free
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+__all__ = ["FMICallException", "Slave", "STATUS"]
+
+
+class Slave:
+    """One co-simulation FMU instance.
+
+    Parameters
+    ----------
+    fmu_path : path
+        The ``.fmu`` file.
+    instance_name : str
+    unzip_dir : path, optional
+        Extraction folder (kept); by default a temporary folder removed by :meth:`close`.
+    """
+
+    def __init__(self, fmu_path, instance_name: str, unzip_dir=None):
+        self.path = Path(fmu_path)
+        if not self.path.exists():
+            raise FileNotFoundError(f"{self.path}: no such FMU (run 'obc build-fmus')")
+        self.md = read_model_description(str(self.path), validate=False)
+        self._own_dir = unzip_dir is None
+        self.unzip_dir = Path(extract(str(self.path), unzipdir=None if unzip_dir is None
+                                      else str(unzip_dir)))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.messages: list[tuple[str, str, str]] = []
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        cb = fmi2CallbackFunctions()
+        cb.logger = self._logger
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(cb))
+        except Exception:  # noqa: BLE001 - the proxy only formats varargs
+            pass
+        self._callbacks = cb
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.unzip_dir),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.instance_name = instance_name
+        self._instantiated = False
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._instantiated = True
+
+    # ------------------------------------------------------------------ logging
+    def _log(self, env, instance, status, category, message):
+        def dec(b):
+            return b.decode("utf-8", "replace") if isinstance(b, bytes) else str(b)
+
+        self.messages.append((STATUS[status] if 0 <= status < 6 else str(status),
+                              dec(category), dec(message)))
+
+    def messages_at_least(self, level: str = "warning") -> list[str]:
+        """Texts of the messages with status ``level`` or worse."""
+        rank = STATUS.index(level)
+        return [m for s, _, m in self.messages if s in STATUS and STATUS.index(s) >= rank]
+
+    # ------------------------------------------------------------------ values
+    def vr(self, name: str) -> int:
+        try:
+            return self.vars[name].valueReference
+        except KeyError:
+            raise KeyError(f"{self.md.modelName} has no variable {name!r}") from None
+
+    def set(self, **values) -> None:
+        """Set variables by name (Real, Integer or Boolean, by their declared type)."""
+        for name, value in values.items():
+            v = self.vars.get(name)
+            if v is None:
+                raise KeyError(f"{self.md.modelName} has no variable {name!r}")
+            if v.type == "Real":
+                self.fmu.setReal([v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                self.fmu.setInteger([v.valueReference], [int(value)])
+            elif v.type == "Boolean":
+                self.fmu.setBoolean([v.valueReference], [bool(value)])
+            else:
+                raise TypeError(f"{name}: unsupported type {v.type}")
+
+    def set_reals(self, names, values) -> None:
+        self.fmu.setReal([self.vr(n) for n in names], [float(x) for x in values])
+
+    def get_reals(self, names) -> list[float]:
+        return self.fmu.getReal([self.vr(n) for n in names])
+
+    def get(self, name: str):
+        v = self.vars[name]
+        if v.type == "Real":
+            return self.fmu.getReal([v.valueReference])[0]
+        if v.type == "Integer":
+            return self.fmu.getInteger([v.valueReference])[0]
+        if v.type == "Boolean":
+            return bool(self.fmu.getBoolean([v.valueReference])[0])
+        raise TypeError(f"{name}: unsupported type {v.type}")
+
+    # ------------------------------------------------------------------ lifecycle
+    def initialize(self, start_time: float = 0.0, **values) -> None:
+        """setupExperiment, enterInitializationMode, set values, exitInitializationMode."""
+        self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+        if values:
+            self.set(**values)
+        self.fmu.exitInitializationMode()
+
+    def step(self, t: float, h: float) -> None:
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def close(self) -> None:
+        """Terminate (if possible) and free the instance; remove a temporary extraction."""
+        if self._instantiated:
+            try:
+                self.fmu.terminate()
+            except Exception:  # noqa: BLE001 - terminate may fail after an error; free anyway
+                pass
+            try:
+                self.fmu.freeInstance()
+            finally:
+                self._instantiated = False
+        if self._own_dir:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def temporary_dir(prefix: str = "obc_") -> Path:
+    """A fresh temporary folder."""
+    return Path(tempfile.mkdtemp(prefix=prefix))

@@ -1,0 +1,162 @@
+"""Build the project's FMUs with pythonfmu and complete their modelDescription.
+
+pythonfmu 0.7 writes no units, no display units and no InitialUnknowns, and lists outputs
+without dependencies; :func:`complete_model_description` adds them so that
+``fmpy.validation.validate_fmu`` returns ``[]`` (which includes the FMI 2.0 XML schema).
+
+Each FMU bundles its slave script and modules under names unique to that FMU; run
+``python -m cosim.fmu_build`` (or ``obc build-fmus``): building in a separate process keeps the
+slave modules out of the caller's ``sys.modules``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+ROOT = Path(__file__).resolve().parents[1]
+SLAVES = Path(__file__).resolve().parent / "slaves"
+
+
+def _stage_rotor(stage: Path, trim_path: Path | None) -> tuple[Path, list[Path]]:
+    shutil.copy2(SLAVES / "ec145rotor_fmu.py", stage / "ec145rotor_fmu.py")
+    core = stage / "ec145rotor_core"
+    shutil.copytree(ROOT / "fmu_rotor", core,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "derivation.py"))
+    shutil.copy2(SLAVES / "fmi_support.py", stage / "ec145rotor_support.py")
+    trim_file = stage / "ec145rotor_trim.json"
+    if trim_path is not None and Path(trim_path).exists():
+        shutil.copy2(trim_path, trim_file)
+    else:
+        from fmu_rotor.model import RotorModel
+        from fmu_rotor.trim import trim_all
+
+        model = RotorModel()
+        data = {"steps_per_rev": model.steps_per_rev,
+                "conditions": [r.to_json() for r in trim_all(model)]}
+        trim_file.write_text(json.dumps(data, indent=1))
+    return stage / "ec145rotor_fmu.py", [core, stage / "ec145rotor_support.py", trim_file]
+
+
+def _slave_units(script: Path, class_name: str, resources: Path) -> dict:
+    sys.path.insert(0, str(script.parent))
+    try:
+        import importlib.util
+
+        spec = importlib.util.spec_from_file_location(script.stem, script)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        inst = getattr(mod, class_name)(instance_name="units", resources=str(resources))
+        return dict(inst.fmi_units)
+    finally:
+        sys.path.remove(str(script.parent))
+
+
+def complete_model_description(fmu: Path, units: dict[str, tuple[str, str | None]],
+                               unit_table: dict) -> None:
+    """Add units, display units, output dependencies and InitialUnknowns in place."""
+    with zipfile.ZipFile(fmu) as zf:
+        items = {n: zf.read(n) for n in zf.namelist()}
+    root = ET.fromstring(items["modelDescription.xml"])
+    used = set()
+    variables = root.find("ModelVariables")
+    outputs, initial_unknowns = [], []
+    for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        real = sv.find("Real")
+        if real is not None and name in units:
+            unit, disp = units[name]
+            if unit != "1":
+                real.set("unit", unit)
+                used.add(unit)
+                if disp:
+                    real.set("displayUnit", disp)
+        caus = sv.get("causality")
+        if caus == "output":
+            outputs.append(i)
+            initial_unknowns.append(i)
+        elif caus == "calculatedParameter":
+            initial_unknowns.append(i)
+    # UnitDefinitions go right after the CoSimulation element
+    ud = ET.Element("UnitDefinitions")
+    for name in sorted(used):
+        base, displays = unit_table[name]
+        u = ET.SubElement(ud, "Unit", {"name": name})
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in base.items()})
+        for dname, factor in displays:
+            ET.SubElement(u, "DisplayUnit", {"name": dname, "factor": repr(float(factor))})
+    children = list(root)
+    pos = children.index(root.find("CoSimulation")) + 1
+    root.insert(pos, ud)
+    ms = root.find("ModelStructure")
+    for child in list(ms):
+        ms.remove(child)
+    if outputs:
+        o = ET.SubElement(ms, "Outputs")
+        for i in outputs:
+            # outputs are computed at communication points from the state: no direct feedthrough
+            ET.SubElement(o, "Unknown", {"index": str(i), "dependencies": ""})
+    if initial_unknowns:
+        iu = ET.SubElement(ms, "InitialUnknowns")
+        for i in initial_unknowns:
+            ET.SubElement(iu, "Unknown", {"index": str(i)})
+    ET.indent(root)
+    items["modelDescription.xml"] = (b'<?xml version="1.0" encoding="UTF-8"?>\n'
+                                     + ET.tostring(root, encoding="utf-8"))
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for n, data in items.items():
+            zf.writestr(n, data)
+    tmp.replace(fmu)
+
+
+def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
+    """Build ``EC145Rotor.fmu`` into ``dest_dir`` (in this process)."""
+    from pythonfmu import FmuBuilder
+
+    from cosim.slaves.fmi_support import UNITS
+
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="obc_fmu_") as tmp:
+        stage = Path(tmp)
+        script, files = _stage_rotor(stage, trim_path)
+        units = _slave_units(script, "EC145Rotor", stage)
+        out = dest_dir / "EC145Rotor.fmu"
+        FmuBuilder.build_FMU(script, dest=out, project_files=files,
+                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    complete_model_description(out, units, UNITS)
+    return out
+
+
+def build_fmus(dest_dir: Path, trim_path: Path | None = None) -> list[Path]:
+    """Build every FMU in a fresh Python process; returns their paths."""
+    cmd = [sys.executable, "-m", "cosim.fmu_build", "--dest", str(dest_dir)]
+    if trim_path is not None:
+        cmd += ["--trim", str(trim_path)]
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"FMU build failed:\n{res.stdout}\n{res.stderr}")
+    return [Path(line) for line in res.stdout.split() if line.endswith(".fmu")]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="build the project's FMUs")
+    ap.add_argument("--dest", default="build")
+    ap.add_argument("--trim", default=None, help="trim table to bundle (default: trim now)")
+    args = ap.parse_args(argv)
+    paths = [build_rotor_fmu(Path(args.dest), Path(args.trim) if args.trim else None)]
+    for p in paths:
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,444 @@
+"""pythonfmu slave of the nonlinear EC-145 ATEF rotor (FMI 2.0 co-simulation).
+
+A thin adapter: the physics is ``fmu_rotor`` (bundled in the FMU as ``ec145rotor_core``); this
+class owns the state (24 blade states, the integration grid index, the one-revolution window of
+hub loads), maps FMI variables to the core's SI arrays and never raises into the host.
+
+Integration runs on a fixed grid t_k = t_start + k dt (dt = one revolution / steps_per_rev)
+regardless of the communication step; a communication point between grid points gets its
+outputs from an RK4 step to that instant taken on a copy of the state.  Inputs are held
+(zero-order hold) over each communication step from the grid point at or before its start.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+
+# Load SciPy's LAPACK (and its libgfortran) before numba does: with numba imported first
+# inside an FMU call, a Python host aborts at exit with "corrupted double-linked list" in
+# libgfortran's finaliser in about a quarter of the runs (measured; importing scipy.linalg
+# first gave 0 of 24).  See docs/fmu.md.
+import scipy.linalg  # noqa: F401, I001
+from pythonfmu import DefaultExperiment, Fmi2Slave
+
+try:  # inside the FMU: modules bundled under names unique to this FMU
+    import ec145rotor_core as core
+    import ec145rotor_support as fmi
+except ImportError:  # from the source tree (tests build and also load this module directly)
+    import fmu_rotor as core
+    from cosim.slaves import fmi_support as fmi
+
+from importlib import import_module
+
+_cache = import_module(core.__name__ + "._numba_cache")
+_cache.install(_cache.default_root())
+_model = import_module(core.__name__ + ".model")
+_kernel = import_module(core.__name__ + ".kernel")
+_trim = import_module(core.__name__ + ".trim")
+_params = import_module(core.__name__ + ".params")
+
+C = fmi.Fmi2Causality
+V = fmi.Fmi2Variability
+I = fmi.Fmi2Initial  # noqa: E741
+
+KNOT = 1852.0 / 3600.0
+TRIM_FILE = "ec145rotor_trim.json"
+DEFAULT_SPEED_KT = 100.0
+#: Physical stroke of the trailing-edge flap actuator: |eta_i| <= 5 deg (an assumption: ATEF
+#: rotors such as the Boeing SMART rotor use +-4..6 deg; the paper's flaps stay below 1 deg).
+DEFAULT_FLAP_LIMIT = math.radians(5.0)
+HARM_CHANNELS = ("Fz", "Fx", "Fy", "Mx", "My")
+_LOAD_INDEX = [_kernel.LOAD_NAMES.index(n) for n in HARM_CHANNELS]
+
+
+def _load_trim_table(resources: str | None):
+    candidates = []
+    if resources:
+        candidates.append(Path(resources) / TRIM_FILE)
+    candidates.append(Path(__file__).with_name(TRIM_FILE))
+    for p in candidates:
+        if p.exists():
+            return json.loads(p.read_text())
+    return None
+
+
+class EC145Rotor(Fmi2Slave):
+    author = "obc-hinf"
+    description = ("Nonlinear four-blade EC-145 hingeless rotor with active trailing-edge flaps: "
+                   "rigid blades with flap, lag and torsion, quasi-steady aerodynamics with "
+                   "Theodorsen flap increments, uniform Glauert inflow. Starts trimmed at the "
+                   "chosen airspeed. SI units inside; rad and m/s display as deg and kn.")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.failed = None
+        self.bad_inputs = set()
+        self._trim_table = _load_trim_table(self.resources)
+        d = self._default_trim()
+        # ------------------------------------------------------------ inputs
+        self.eta_4c = 0.0
+        self.eta_4s = 0.0
+        self.theta_0 = d["theta_0"]
+        self.theta_1c = d["theta_1c"]
+        self.theta_1s = d["theta_1s"]
+        self._defaults = {"theta_0": d["theta_0"], "theta_1c": d["theta_1c"],
+                          "theta_1s": d["theta_1s"], "alpha_shaft": d["alpha_shaft"],
+                          "lambda_i": d["lambda_i"]}
+        for name, desc in (
+                ("eta_4c", "4/rev cosine flap command: eta_i = eta_4c cos 4psi_i + eta_4s sin "
+                           "4psi_i (trailing edge down positive)"),
+                ("eta_4s", "4/rev sine flap command"),
+                ("theta_0", "swashplate collective pitch (start: trim of the chosen airspeed)"),
+                ("theta_1c", "swashplate lateral cyclic, theta_1c cos psi (start: trim)"),
+                ("theta_1s", "swashplate longitudinal cyclic, theta_1s sin psi (start: trim)")):
+            fmi.add_real(self, name, causality=C.input, variability=V.continuous, unit="rad",
+                         display_unit="deg", description=desc, getter=self._getter(name),
+                         setter=fmi.finite_setter(self, name, self._store(name)))
+        # ------------------------------------------------------------ parameters
+        self.airspeed = DEFAULT_SPEED_KT * KNOT
+        self.alpha_shaft = d["alpha_shaft"]
+        self.lambda_i = d["lambda_i"]
+        self.flap_limit = DEFAULT_FLAP_LIMIT
+        self.steps_per_rev = _model.DEFAULT_STEPS_PER_REV
+        self.auto_trim = True
+        fmi.add_real(self, "airspeed", causality=C.parameter, variability=V.fixed, unit="m/s",
+                     display_unit="kn", description="true airspeed V; selects the trim",
+                     getter=self._getter("airspeed"),
+                     setter=fmi.finite_setter(self, "airspeed", self._store("airspeed")))
+        fmi.add_real(self, "alpha_shaft", causality=C.parameter, variability=V.fixed, unit="rad",
+                     display_unit="deg", description="forward shaft tilt (start: trim; left at "
+                     "its start value it follows the trim of the chosen airspeed)",
+                     getter=self._getter("alpha_shaft"),
+                     setter=fmi.finite_setter(self, "alpha_shaft", self._store("alpha_shaft")))
+        fmi.add_real(self, "lambda_i", causality=C.parameter, variability=V.fixed, unit="1",
+                     description="uniform induced inflow ratio v_i/(Omega R) (start: Glauert "
+                     "inflow of the trim; follows the trim like alpha_shaft)",
+                     getter=self._getter("lambda_i"),
+                     setter=fmi.finite_setter(self, "lambda_i", self._store("lambda_i")))
+        fmi.add_real(self, "flap_limit", causality=C.parameter, variability=V.fixed, unit="rad",
+                     display_unit="deg", description="actuator limit of the flap amplitude "
+                     "sqrt(eta_4c^2 + eta_4s^2); larger commands are scaled down and logged",
+                     getter=self._getter("flap_limit"),
+                     setter=fmi.finite_setter(self, "flap_limit", self._store("flap_limit")))
+        fmi.add_integer(self, "steps_per_rev", causality=C.parameter, variability=V.fixed,
+                        description="RK4 integration steps per rotor revolution (>= 8)",
+                        getter=lambda: self.steps_per_rev,
+                        setter=lambda v: setattr(self, "steps_per_rev", int(v)))
+        fmi.add_boolean(self, "auto_trim", causality=C.parameter, variability=V.fixed,
+                        description="trim on the fly when the airspeed is not in the bundled "
+                        "trim table (else the given swashplate inputs are used as they are)",
+                        getter=lambda: self.auto_trim,
+                        setter=lambda v: setattr(self, "auto_trim", bool(v)))
+        # rotor parameters: one FMU parameter per field of RotorParams (single source of truth)
+        self.rotor = {f.name: float(f.default) for f in fields(_params.RotorParams)}
+        for row in _params.RotorParams.describe():
+            name = row["name"]
+            disp = "deg" if row["unit"] == "rad" else ("rpm" if row["unit"] == "rad/s" else None)
+            fmi.add_real(self, f"rotor.{name}", causality=C.parameter, variability=V.fixed,
+                         unit=row["unit"], display_unit=disp,
+                         description=("Table 1: " if row["table1"] else "not in Table 1: ")
+                         + row["doc"],
+                         getter=(lambda n=name: self.rotor[n]),
+                         setter=fmi.finite_setter(self, f"rotor.{name}",
+                                                  lambda v, n=name: self.rotor.__setitem__(n, v)))
+        self.integrator_step = 0.0
+        fmi.add_real(self, "integrator_step", causality=C.calculatedParameter,
+                     variability=V.fixed, unit="s", display_unit="ms",
+                     description="fixed RK4 step: one revolution / steps_per_rev",
+                     getter=self._getter("integrator_step"))
+        # ------------------------------------------------------------ outputs
+        self.out = {}
+        outputs = [
+            ("Fz", "N", None, "total vertical aerodynamic force of the four blades (paper eq. 10)"),
+            ("Fz_0", "N", None, "mean of Fz over the last revolution"),
+            ("Fz_4c", "N", None, "4/rev cosine Fourier coefficient of Fz over the last revolution"),
+            ("Fz_4s", "N", None, "4/rev sine Fourier coefficient of Fz over the last revolution"),
+            ("Fx", "N", None, "hub force along shaft x (aft), from blade root loads"),
+            ("Fy", "N", None, "hub force along shaft y (starboard), from blade root loads"),
+            ("Fz_hub", "N", None, "hub vertical force from blade root loads (aero + inertial)"),
+            ("Mx", "N.m", None, "hub moment about shaft x (aft axis; starboard side up positive)"),
+            ("My", "N.m", None, "hub moment about shaft y (nose up positive)"),
+            ("Mz", "N.m", None, "hub moment about the shaft (rotor torque reaction)"),
+            ("Fx_4c", "N", None, "4/rev cosine coefficient of Fx"),
+            ("Fx_4s", "N", None, "4/rev sine coefficient of Fx"),
+            ("Fy_4c", "N", None, "4/rev cosine coefficient of Fy"),
+            ("Fy_4s", "N", None, "4/rev sine coefficient of Fy"),
+            ("Mx_4c", "N.m", None, "4/rev cosine coefficient of Mx"),
+            ("Mx_4s", "N.m", None, "4/rev sine coefficient of Mx"),
+            ("My_4c", "N.m", None, "4/rev cosine coefficient of My"),
+            ("My_4s", "N.m", None, "4/rev sine coefficient of My"),
+            ("psi", "rad", "deg", "azimuth of blade 1 (0 over the tail), wrapped to [0, 2 pi)"),
+            ("inflow_ratio", "1", None, "total inflow ratio through the disc, mu tan(alpha) + "
+                                        "lambda_i"),
+        ]
+        for i in range(1, 5):
+            outputs += [
+                (f"beta_{i}", "rad", "deg", f"flap angle of blade {i}"),
+                (f"zeta_{i}", "rad", "deg", f"lag angle of blade {i} (lead positive)"),
+                (f"theta_{i}", "rad", "deg", f"elastic pitch of blade {i} (torsion spring)"),
+                (f"Theta_{i}", "rad", "deg", f"total pitch of blade {i}: swashplate + elastic"),
+                (f"eta_{i}", "rad", "deg", f"flap deflection of blade {i} after the limit"),
+            ]
+        for name, unit, disp, desc in outputs:
+            self.out[name] = 0.0
+            fmi.add_real(self, name, causality=C.output, variability=V.continuous, unit=unit,
+                         display_unit=disp, description=desc, initial=I.calculated,
+                         getter=(lambda n=name: self.out[n]))
+        self.flap_saturated = False
+        fmi.add_boolean(self, "flap_saturated", causality=C.output, variability=V.discrete,
+                        description="true while the flap command exceeds flap_limit",
+                        initial=I.calculated, getter=lambda: self.flap_saturated)
+        n = _model.DEFAULT_STEPS_PER_REV
+        period = 2 * math.pi / _params.RotorParams().omega_rad_s
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0,
+                                                    step_size=8 * period / n)
+        # ------------------------------------------------------------ internal state
+        self._t_start = 0.0
+        self._k = 0
+        self._x = None
+        self._win = None
+        self._win_psi = None
+        self._win_count = 0
+        self._win_head = 0
+        self._model = None
+        self._op = None
+
+    # ---------------------------------------------------------------- helpers
+    def _getter(self, name):
+        return lambda: getattr(self, name)
+
+    def _store(self, name):
+        return lambda v: setattr(self, name, v)
+
+    def _default_trim(self):
+        tab = self._trim_table
+        if tab is not None:
+            for c in tab["conditions"]:
+                if abs(c["speed_kt"] - DEFAULT_SPEED_KT) < 1e-9:
+                    return c
+        return {"theta_0": 0.19, "theta_1c": 0.025, "theta_1s": -0.045, "alpha_shaft": 0.078,
+                "lambda_i": 0.011, "x0": None, "speed_kt": DEFAULT_SPEED_KT}
+
+    # ---------------------------------------------------------------- FMI entry points
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        return fmi.guarded(self, "setup_experiment", self._setup, start_time)
+
+    def _setup(self, start_time):
+        self._t_start = float(start_time)
+
+    def exit_initialization_mode(self):
+        return fmi.guarded(self, "exit_initialization_mode", self._initialize)
+
+    def _initialize(self):
+        if self.bad_inputs:
+            raise ValueError(f"non-finite value set for {sorted(self.bad_inputs)}")
+        params = _params.RotorParams(**self.rotor)  # ValueError names the field
+        if not self.airspeed >= 0.0:
+            raise ValueError(f"airspeed: must be >= 0 m/s, got {self.airspeed!r}")
+        if not self.flap_limit > 0.0:
+            raise ValueError(f"flap_limit: must be > 0 rad, got {self.flap_limit!r}")
+        if self.steps_per_rev < 8:
+            raise ValueError(f"steps_per_rev: must be >= 8, got {self.steps_per_rev!r}")
+        model = _model.RotorModel(params, self.steps_per_rev)
+        speed_kt = self.airspeed / KNOT
+        tr = self._select_trim(model, speed_kt, params)
+        # values left at their start value follow the trim of the chosen speed
+        for name in ("theta_0", "theta_1c", "theta_1s", "alpha_shaft", "lambda_i"):
+            if tr is not None and getattr(self, name) == self._defaults[name]:
+                setattr(self, name, float(tr[name]))
+        op = _model.OperatingPoint(self.airspeed, self.alpha_shaft, self.lambda_i)
+        u = self._inputs()
+        x0 = None if tr is None or not tr.get("x0") else np.array(tr["x0"], dtype=float)
+        orbit = _trim.periodic_orbit(model, u, op, x0)
+        # state at the start time (periodic orbit starts at psi = 0)
+        x = orbit.x0.copy()
+        phase = self._t_start % params.period_s
+        kph = int(math.floor(phase / model.dt + 1e-9))
+        if kph > 0:
+            x, _, _ = model.step(0.0, x, u, op, kph)
+        rem = phase - kph * model.dt
+        if rem > 1e-12:
+            x = self._partial(model, kph * model.dt, x, u, op, rem)[0]
+        self._model = model
+        self._op = op
+        self._x = x
+        self._k = 0
+        self.integrator_step = model.dt
+        # one revolution of loads ahead of t_start equals the one before it (periodic orbit)
+        N = model.steps_per_rev
+        _, L, _ = model.step(self._t_start, x, u, op, N)
+        self._win = np.ascontiguousarray(L[1:, _LOAD_INDEX])
+        self._win_psi = model.omega * (self._t_start + model.dt * np.arange(1, N + 1))
+        self._win_count = N
+        self._win_head = 0
+        self._publish(L[0], x, self._t_start)
+        self.log(f"initialised at {speed_kt:.2f} kt, theta_0 = {math.degrees(self.theta_0):.4f} "
+                 f"deg, alpha_shaft = {math.degrees(self.alpha_shaft):.4f} deg, dt = "
+                 f"{model.dt * 1e3:.4f} ms", fmi.Fmi2Status.ok)
+
+    def _select_trim(self, model, speed_kt, params):
+        tab = self._trim_table
+        if (tab is not None and tab.get("steps_per_rev") == model.steps_per_rev
+                and params == _params.RotorParams()):
+            for c in tab["conditions"]:
+                if abs(c["speed_kt"] - speed_kt) < 1e-6:
+                    return c
+        if not self.auto_trim:
+            return None
+        self.log(f"trimming at {speed_kt:.3f} kt (not in the bundled table)", fmi.Fmi2Status.ok)
+        r = _trim.trim(model, speed_kt)
+        d = r.to_json()
+        return d
+
+    def _inputs(self):
+        return np.array([self.theta_0, self.theta_1c, self.theta_1s, self.eta_4c, self.eta_4s])
+
+    def _limited_inputs(self):
+        u = self._inputs()
+        amp = math.hypot(u[3], u[4])
+        sat = amp > self.flap_limit
+        if sat:
+            u[3:5] *= self.flap_limit / amp
+            if not self.flap_saturated:
+                self.log(f"flap command {math.degrees(amp):.3f} deg exceeds flap_limit "
+                         f"{math.degrees(self.flap_limit):.3f} deg: saturated",
+                         fmi.Fmi2Status.warning)
+        elif self.flap_saturated:
+            self.log("flap command back within flap_limit", fmi.Fmi2Status.ok)
+        self.flap_saturated = sat
+        return u
+
+    @staticmethod
+    def _partial(model, t, x, u, op, h):
+        xs = np.array(x, dtype=float)
+        L = np.empty((2, _kernel.N_LOADS))
+        X = np.empty((2, _kernel.N_STATE))
+        _kernel.rk4_run(float(t), xs, u, op.as_array(), model.K, float(h), 1, L, X)
+        return xs, L[1]
+
+    def do_step(self, current_time, step_size):
+        return fmi.guarded(self, "do_step", self._do_step, current_time, step_size)
+
+    def _do_step(self, current_time, step_size):
+        if self.failed:
+            self.log(f"refusing to step: {self.failed}", fmi.Fmi2Status.error)
+            return False
+        if self.bad_inputs:
+            self.log(f"refusing to step: non-finite value set for {sorted(self.bad_inputs)}",
+                     fmi.Fmi2Status.error)
+            return False
+        h = float(step_size)
+        if not (math.isfinite(h) and h > 0.0):
+            self.log(f"do_step: communication step must be > 0, got {step_size!r}",
+                     fmi.Fmi2Status.error)
+            return False
+        model = self._model
+        dt = model.dt
+        u = self._limited_inputs()
+        t_end = float(current_time) + h
+        k_end = int(math.floor((t_end - self._t_start) / dt + 1e-7))
+        n = k_end - self._k
+        if n > 0:
+            t_k = self._t_start + self._k * dt
+            x, L, _ = model.step(t_k, self._x, u, self._op, n)
+            self._push(L[1:, _LOAD_INDEX], model.omega * (t_k + dt * np.arange(1, n + 1)))
+            self._x = x
+            self._k = k_end
+            last = L[-1]
+        else:
+            last = None
+        t_grid = self._t_start + self._k * dt
+        rem = t_end - t_grid
+        if rem > 1e-7 * dt:
+            xo, last = self._partial(model, t_grid, self._x, u, self._op, rem)
+        else:
+            xo = self._x
+            if last is None:
+                _, last = model.derivatives(t_grid, self._x, u, self._op)
+        self._publish(last, xo, t_end)
+        return True
+
+    def _push(self, rows, psi):
+        N = self._win.shape[0]
+        rows = rows[-N:]
+        psi = psi[-N:]
+        m = rows.shape[0]
+        idx = (self._win_head + np.arange(m)) % N
+        self._win[idx] = rows
+        self._win_psi[idx] = psi
+        self._win_head = (self._win_head + m) % N
+        self._win_count = min(N, self._win_count + m)
+
+    def _publish(self, loads, x, t):
+        o = self.out
+        names = _kernel.LOAD_NAMES
+        for key in ("Fz", "Fx", "Fy", "Fz_hub", "Mx", "My", "Mz"):
+            o[key] = float(loads[names.index(key)])
+        N = self._win.shape[0]
+        c4 = np.cos(4.0 * self._win_psi)
+        s4 = np.sin(4.0 * self._win_psi)
+        cc = 2.0 / N * (c4 @ self._win)
+        ss = 2.0 / N * (s4 @ self._win)
+        o["Fz_0"] = float(self._win[:, 0].mean())
+        for j, ch in enumerate(HARM_CHANNELS):
+            o[f"{ch}_4c"] = float(cc[j])
+            o[f"{ch}_4s"] = float(ss[j])
+        o["psi"] = float((self._model.omega * t) % (2.0 * math.pi))
+        p = self._model.params
+        mu = self._op.speed_m_s * math.cos(self._op.alpha_shaft_rad) / p.tip_speed_m_s
+        o["inflow_ratio"] = mu * math.tan(self._op.alpha_shaft_rad) + self._op.lambda_i
+        for i in range(4):
+            o[f"beta_{i + 1}"] = float(x[6 * i])
+            o[f"zeta_{i + 1}"] = float(x[6 * i + 1])
+            o[f"theta_{i + 1}"] = float(x[6 * i + 2])
+            o[f"Theta_{i + 1}"] = float(loads[_kernel.L_THETA + i])
+            o[f"eta_{i + 1}"] = float(loads[_kernel.L_ETA + i])
+
+    # ---------------------------------------------------------------- FMU state
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["__internal__"] = {
+            "t_start": self._t_start, "k": self._k,
+            "x": None if self._x is None else self._x.tolist(),
+            "win": None if self._win is None else self._win.tolist(),
+            "win_psi": None if self._win_psi is None else self._win_psi.tolist(),
+            "win_count": self._win_count, "win_head": self._win_head,
+            "out": dict(self.out), "rotor": dict(self.rotor),
+            "flap_saturated": self.flap_saturated, "failed": self.failed,
+            "bad_inputs": sorted(self.bad_inputs),
+            "op": None if self._op is None else [self._op.speed_m_s, self._op.alpha_shaft_rad,
+                                                 self._op.lambda_i],
+            "steps_per_rev": None if self._model is None else self._model.steps_per_rev,
+        }
+        return copy.deepcopy(state)
+
+    def _set_fmu_state(self, state):
+        state = copy.deepcopy(state)
+        internal = state.pop("__internal__")
+        # outputs and calculated parameters have no setters; restore them below
+        super()._set_fmu_state(state)
+        self.rotor = dict(internal["rotor"])
+        self._t_start = internal["t_start"]
+        self._k = internal["k"]
+        self._x = None if internal["x"] is None else np.array(internal["x"])
+        self._win = None if internal["win"] is None else np.array(internal["win"])
+        self._win_psi = None if internal["win_psi"] is None else np.array(internal["win_psi"])
+        self._win_count = internal["win_count"]
+        self._win_head = internal["win_head"]
+        self.out = dict(internal["out"])
+        self.flap_saturated = internal["flap_saturated"]
+        self.failed = internal["failed"]
+        self.bad_inputs = set(internal["bad_inputs"])
+        if internal["op"] is not None:
+            self._op = _model.OperatingPoint(*internal["op"])
+            params = _params.RotorParams(**self.rotor)
+            if (self._model is None or self._model.params != params
+                    or self._model.steps_per_rev != internal["steps_per_rev"]):
+                self._model = _model.RotorModel(params, internal["steps_per_rev"])
+            self.integrator_step = self._model.dt

@@ -1,0 +1,140 @@
+"""Helpers shared by the pythonfmu slaves: typed variable registration with units, guarded calls.
+
+pythonfmu turns an uncaught Python exception into fmi2Fatal and discards the instance, so every
+entry point of a slave goes through :func:`guarded`, which logs the error (naming the function)
+and returns ``False`` (``do_step`` then reports fmi2Discard).  pythonfmu's ``Real`` cannot carry
+units; :func:`add_real` records them in ``slave.fmi_units`` and the builder writes them into the
+modelDescription.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+#: Units used by the FMUs: name -> (SI base-unit exponents, [(display unit, factor)]).
+UNITS = {
+    "rad": ({"rad": 1}, [("deg", 180.0 / math.pi)]),
+    "rad/s": ({"rad": 1, "s": -1}, [("deg/s", 180.0 / math.pi), ("rpm", 30.0 / math.pi)]),
+    "m/s": ({"m": 1, "s": -1}, [("kn", 3600.0 / 1852.0), ("km/h", 3.6)]),
+    "m": ({"m": 1}, []),
+    "m2": ({"m": 2}, []),
+    "s": ({"s": 1}, [("ms", 1000.0)]),
+    "N": ({"kg": 1, "m": 1, "s": -2}, [("kN", 1e-3)]),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, [("kN.m", 1e-3)]),
+    "N/rad": ({"kg": 1, "m": 1, "s": -2, "rad": -1}, [("N/deg", math.pi / 180.0)]),
+    "N.m/rad": ({"kg": 1, "m": 2, "s": -2, "rad": -1}, []),
+    "N.m.s/rad": ({"kg": 1, "m": 2, "s": -1, "rad": -1}, []),
+    "kg": ({"kg": 1}, []),
+    "kg.m2": ({"kg": 1, "m": 2}, []),
+    "kg/m3": ({"kg": 1, "m": -3}, []),
+    "m/s2": ({"m": 1, "s": -2}, []),
+    "1/rad": ({"rad": -1}, []),
+    "1/rad2": ({"rad": -2}, []),
+    "1": ({}, []),
+}
+
+#: Mapping of the unit strings in parameter dataclass metadata to FMI unit names.
+UNIT_ALIASES = {"-": "1", "N m/rad": "N.m/rad", "N m s/rad": "N.m.s/rad", "kg m^2": "kg.m2",
+                "kg/m^3": "kg/m3", "m/s^2": "m/s2", "1/rad^2": "1/rad2", "m^2": "m2",
+                "N m": "N.m"}
+
+
+def fmi_unit(unit: str) -> str:
+    """FMI unit name for a unit string of the parameter metadata."""
+    u = UNIT_ALIASES.get(unit, unit)
+    if u not in UNITS:
+        raise KeyError(f"unit {unit!r} has no FMI unit definition")
+    return u
+
+
+def add_real(slave, name: str, *, causality, description: str, unit: str = "1",
+             display_unit: str | None = None, variability=None, initial=None, getter=None,
+             setter=None, start=None):
+    """Register a Real variable and record its unit for the modelDescription."""
+    if not hasattr(slave, "fmi_units"):
+        slave.fmi_units = {}
+    kw = {"causality": causality, "description": description}
+    if variability is not None:
+        kw["variability"] = variability
+    if initial is not None:
+        kw["initial"] = initial
+    var = Real(name, getter=getter, setter=setter, **kw)
+    if start is not None:
+        var.start = start
+    slave.register_variable(var, nested=False)
+    slave.fmi_units[name] = (fmi_unit(unit), display_unit)
+    return var
+
+
+def add_integer(slave, name: str, *, causality, description: str, variability=None,
+                initial=None, getter=None, setter=None):
+    kw = {"causality": causality, "description": description}
+    if variability is not None:
+        kw["variability"] = variability
+    if initial is not None:
+        kw["initial"] = initial
+    slave.register_variable(Integer(name, getter=getter, setter=setter, **kw), nested=False)
+
+
+def add_boolean(slave, name: str, *, causality, description: str, variability=None,
+                initial=None, getter=None, setter=None):
+    kw = {"causality": causality, "description": description}
+    if variability is not None:
+        kw["variability"] = variability
+    if initial is not None:
+        kw["initial"] = initial
+    slave.register_variable(Boolean(name, getter=getter, setter=setter, **kw), nested=False)
+
+
+def finite_setter(slave, name: str, store):
+    """Setter that accepts only finite numbers; otherwise logs an error and flags the instance.
+
+    ``store(value)`` keeps an accepted value.  A rejected value leaves the old one in place and
+    makes the next ``do_step`` return fmi2Discard (pythonfmu cannot return fmi2Error from
+    fmi2SetReal without killing the instance).
+    """
+
+    def setter(value):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = float("nan")
+        if not math.isfinite(v):
+            slave.log(f"{name}: rejected non-finite value {value!r}; the previous value "
+                      f"{_current(slave, name)!r} is kept and the next step is refused",
+                      Fmi2Status.error)
+            slave.bad_inputs.add(name)
+            return
+        slave.bad_inputs.discard(name)
+        store(v)
+
+    return setter
+
+
+def _current(slave, name):
+    for v in slave.vars.values():
+        if v.name == name:
+            try:
+                return v.getter()
+            except Exception:  # noqa: BLE001 - only for the message
+                return None
+    return None
+
+
+def guarded(slave, what: str, func, *args):
+    """Run ``func``; on an exception log it with traceback as fmi2Error and return False."""
+    try:
+        result = func(*args)
+        return True if result is None else result
+    except Exception as exc:  # noqa: BLE001 - an FMU must never raise into its host
+        slave.failed = f"{what}: {type(exc).__name__}: {exc}"
+        slave.log(f"{slave.failed}\n{traceback.format_exc()}", Fmi2Status.error)
+        return False
+
+
+__all__ = ["Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability", "UNITS", "add_boolean",
+           "add_integer", "add_real", "finite_setter", "fmi_unit", "guarded"]
