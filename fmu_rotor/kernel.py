@@ -485,3 +485,56 @@ def rk4_run(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     x_hist[nsteps, :] = x
     rotor_eval(t0 + nsteps * dt, x, u, op, K, k1, loads_hist[nsteps])
+
+
+@njit(cache=True)
+def rk4_run_window(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist, k0, win, channels):
+    """:func:`rk4_run` plus a sliding one-revolution window of selected load channels.
+
+    ``win`` (N, len(channels)) holds the sample of grid point k in row k mod N; the samples of
+    grid points k0 + 1 .. k0 + nsteps are written into it (only the last N when nsteps > N).
+    """
+    rk4_run(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist)
+    N = win.shape[0]
+    first = 1 if nsteps <= N else nsteps + 1 - N
+    for s in range(first, nsteps + 1):
+        row = (k0 + s) % N
+        for c in range(channels.shape[0]):
+            win[row, c] = loads_hist[s, channels[c]]
+
+
+@njit(cache=True)
+def advance_and_gather(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist, k0, win, channels, y,
+                       c4, s4, idx):
+    """One co-simulation step on the integration grid: :func:`rk4_run_window` and then
+    :func:`gather_outputs` from the final loads and state.
+
+    ``idx`` (6, m) int64 packs the index rows loads_dst, loads_src, x_dst, x_src, c_dst, s_dst,
+    each padded with -1.
+    """
+    if nsteps > 0:
+        rk4_run_window(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist, k0, win, channels)
+    else:
+        rotor_eval(t0, x, u, op, K, x_hist[0], loads_hist[0])
+    last = loads_hist[nsteps] if nsteps > 0 else loads_hist[0]
+    gather_packed(y, last, x, win, c4, s4, idx)
+
+
+@njit(cache=True)
+def gather_packed(y, loads, x, win, c4, s4, idx):
+    """Output vector from loads, state and window (index rows as in advance_and_gather)."""
+    for i in range(idx.shape[1]):
+        if idx[0, i] >= 0:
+            y[idx[0, i]] = loads[idx[1, i]]
+        if idx[2, i] >= 0:
+            y[idx[2, i]] = x[idx[3, i]]
+    for c in range(win.shape[1]):
+        sc = 0.0
+        ss = 0.0
+        for r in range(win.shape[0]):
+            sc += c4[r] * win[r, c]
+            ss += s4[r] * win[r, c]
+        if idx[4, c] >= 0:
+            y[idx[4, c]] = sc
+        if idx[5, c] >= 0:
+            y[idx[5, c]] = ss

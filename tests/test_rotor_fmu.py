@@ -269,3 +269,21 @@ def test_same_outputs_in_ecospy(rotor_fmu):
         sim.terminate()
         sim.free()
     np.testing.assert_allclose(got, ref, rtol=1e-12)
+
+
+def test_off_grid_communication_step_keeps_grid_dynamics(rotor_fmu, trims, model):
+    """A step of 1.5 dt: outputs between grid points come from a side step on a copy, so the
+    state on the grid is exactly that of the core run (checked at every on-grid point)."""
+    t = trims[100.0]
+    h = 1.5 * model.dt
+    res = model.simulate(t.orbit.x0, t.u, t.operating_point(model), 30 * model.dt)
+    with Slave(rotor_fmu, "offgrid") as s:
+        s.initialize()
+        for k in range(20):
+            s.step(k * h, h)
+            if k % 2 == 1:  # t = 1.5 dt (k + 1) is a grid point for odd k
+                i = round(1.5 * (k + 1))
+                assert s.get("Fz") == pytest.approx(res.load("Fz")[i], rel=1e-10)
+                assert s.get("zeta_2") == pytest.approx(res.states[i, 7], rel=1e-10)
+            else:
+                assert math.isfinite(s.get("Fz"))

@@ -54,7 +54,10 @@ DEFAULT_SPEED_KT = 100.0
 #: rotors such as the Boeing SMART rotor use +-4..6 deg; the paper's flaps stay below 1 deg).
 DEFAULT_FLAP_LIMIT = math.radians(5.0)
 HARM_CHANNELS = ("Fz", "Fx", "Fy", "Mx", "My")
-_LOAD_INDEX = [_kernel.LOAD_NAMES.index(n) for n in HARM_CHANNELS]
+_LOAD_INDEX = np.array([_kernel.LOAD_NAMES.index(n) for n in HARM_CHANNELS], dtype=np.int64)
+_PUBLISHED_LOADS = [(k, _kernel.LOAD_NAMES.index(k))
+                    for k in ("Fz", "Fx", "Fy", "Fz_hub", "Mx", "My", "Mz")]
+_HARM_NAMES = [(f"{ch}_4c", f"{ch}_4s") for ch in HARM_CHANNELS]
 
 
 def _load_trim_table(resources: str | None):
@@ -153,7 +156,6 @@ class EC145Rotor(Fmi2Slave):
                      description="fixed RK4 step: one revolution / steps_per_rev",
                      getter=self._getter("integrator_step"))
         # ------------------------------------------------------------ outputs
-        self.out = {}
         outputs = [
             ("Fz", "N", None, "total vertical aerodynamic force of the four blades (paper eq. 10)"),
             ("Fz_0", "N", None, "mean of Fz over the last revolution"),
@@ -185,11 +187,30 @@ class EC145Rotor(Fmi2Slave):
                 (f"Theta_{i}", "rad", "deg", f"total pitch of blade {i}: swashplate + elastic"),
                 (f"eta_{i}", "rad", "deg", f"flap deflection of blade {i} after the limit"),
             ]
-        for name, unit, disp, desc in outputs:
-            self.out[name] = 0.0
+        self._out_index = {name: i for i, (name, *_rest) in enumerate(outputs)}
+        self._y = np.zeros(len(outputs))
+        for i, (name, unit, disp, desc) in enumerate(outputs):
             fmi.add_real(self, name, causality=C.output, variability=V.continuous, unit=unit,
                          display_unit=disp, description=desc, initial=I.calculated,
-                         getter=(lambda n=name: self.out[n]))
+                         getter=(lambda i=i: self._y[i]))
+        oi = self._out_index
+        # publishing is a few vectorised copies: destination indices into _y, source indices
+        self._pub_loads_dst = np.array([oi[k] for k, _ in _PUBLISHED_LOADS]
+                                       + [oi[f"Theta_{i}"] for i in range(1, 5)]
+                                       + [oi[f"eta_{i}"] for i in range(1, 5)])
+        self._pub_loads_src = np.array([j for _, j in _PUBLISHED_LOADS]
+                                       + [_kernel.L_THETA + i for i in range(4)]
+                                       + [_kernel.L_ETA + i for i in range(4)])
+        self._pub_x_dst = np.array([oi[f"{n}_{i + 1}"] for i in range(4)
+                                    for n in ("beta", "zeta", "theta")])
+        self._pub_x_src = np.array([6 * i + j for i in range(4) for j in range(3)])
+        self._pub_c_dst = np.array([oi[c] for c, _ in _HARM_NAMES])
+        self._pub_s_dst = np.array([oi[s] for _, s in _HARM_NAMES])
+        rows = (self._pub_loads_dst, self._pub_loads_src, self._pub_x_dst, self._pub_x_src,
+                self._pub_c_dst, self._pub_s_dst)
+        self._pub_idx = np.full((6, max(len(r) for r in rows)), -1, dtype=np.int64)
+        for r, vals in enumerate(rows):
+            self._pub_idx[r, :len(vals)] = vals
         self.flap_saturated = False
         fmi.add_boolean(self, "flap_saturated", causality=C.output, variability=V.discrete,
                         description="true while the flap command exceeds flap_limit",
@@ -203,9 +224,6 @@ class EC145Rotor(Fmi2Slave):
         self._k = 0
         self._x = None
         self._win = None
-        self._win_psi = None
-        self._win_count = 0
-        self._win_head = 0
         self._model = None
         self._op = None
 
@@ -270,13 +288,14 @@ class EC145Rotor(Fmi2Slave):
         self._x = x
         self._k = 0
         self.integrator_step = model.dt
-        # one revolution of loads ahead of t_start equals the one before it (periodic orbit)
+        # one revolution of loads ahead of t_start equals the one before it (periodic orbit);
+        # the sample of grid point k lives in slot k mod N of the window
         N = model.steps_per_rev
-        _, L, _ = model.step(self._t_start, x, u, op, N)
-        self._win = np.ascontiguousarray(L[1:, _LOAD_INDEX])
-        self._win_psi = model.omega * (self._t_start + model.dt * np.arange(1, N + 1))
-        self._win_count = N
-        self._win_head = 0
+        self._win = np.empty((N, len(HARM_CHANNELS)))
+        self._setup_tables()
+        L, X = self._buffers(N)
+        _kernel.rk4_run_window(self._t_start, x.copy(), u, self._opa, model.K, model.dt, N, L, X,
+                               0, self._win, _LOAD_INDEX)
         self._publish(L[0], x, self._t_start)
         self.log(f"initialised at {speed_kt:.2f} kt, theta_0 = {math.degrees(self.theta_0):.4f} "
                  f"deg, alpha_shaft = {math.degrees(self.alpha_shaft):.4f} deg, dt = "
@@ -300,11 +319,17 @@ class EC145Rotor(Fmi2Slave):
         return np.array([self.theta_0, self.theta_1c, self.theta_1s, self.eta_4c, self.eta_4s])
 
     def _limited_inputs(self):
-        u = self._inputs()
+        u = self._u_buf
+        u[0] = self.theta_0
+        u[1] = self.theta_1c
+        u[2] = self.theta_1s
+        u[3] = self.eta_4c
+        u[4] = self.eta_4s
         amp = math.hypot(u[3], u[4])
         sat = amp > self.flap_limit
         if sat:
-            u[3:5] *= self.flap_limit / amp
+            u[3] *= self.flap_limit / amp
+            u[4] *= self.flap_limit / amp
             if not self.flap_saturated:
                 self.log(f"flap command {math.degrees(amp):.3f} deg exceeds flap_limit "
                          f"{math.degrees(self.flap_limit):.3f} deg: saturated",
@@ -313,6 +338,26 @@ class EC145Rotor(Fmi2Slave):
             self.log("flap command back within flap_limit", fmi.Fmi2Status.ok)
         self.flap_saturated = sat
         return u
+
+    def _setup_tables(self):
+        model = self._model
+        N = model.steps_per_rev
+        psi = model.omega * (self._t_start + model.dt * np.arange(N))
+        self._c4 = 2.0 / N * np.cos(4.0 * psi)
+        self._s4 = 2.0 / N * np.sin(4.0 * psi)
+        self._u_buf = np.zeros(5)
+        self._opa = self._op.as_array()
+        self._bufs = {}
+        op = self._op
+        mu = op.speed_m_s * math.cos(op.alpha_shaft_rad) / model.params.tip_speed_m_s
+        self._inflow_ratio = mu * math.tan(op.alpha_shaft_rad) + op.lambda_i
+
+    def _buffers(self, n):
+        b = self._bufs.get(n)
+        if b is None:
+            b = (np.empty((n + 1, _kernel.N_LOADS)), np.empty((n + 1, _kernel.N_STATE)))
+            self._bufs = {n: b}
+        return b
 
     @staticmethod
     def _partial(model, t, x, u, op, h):
@@ -344,61 +389,38 @@ class EC145Rotor(Fmi2Slave):
         t_end = float(current_time) + h
         k_end = int(math.floor((t_end - self._t_start) / dt + 1e-7))
         n = k_end - self._k
-        if n > 0:
-            t_k = self._t_start + self._k * dt
-            x, L, _ = model.step(t_k, self._x, u, self._op, n)
-            self._push(L[1:, _LOAD_INDEX], model.omega * (t_k + dt * np.arange(1, n + 1)))
-            self._x = x
-            self._k = k_end
-            last = L[-1]
-        else:
-            last = None
-        t_grid = self._t_start + self._k * dt
+        t_grid = self._t_start + k_end * dt
         rem = t_end - t_grid
-        if rem > 1e-7 * dt:
-            xo, last = self._partial(model, t_grid, self._x, u, self._op, rem)
-        else:
-            xo = self._x
-            if last is None:
-                _, last = model.derivatives(t_grid, self._x, u, self._op)
+        if rem <= 1e-7 * dt:
+            # the usual case: the communication point is on the integration grid
+            n = max(n, 0)
+            L, X = self._buffers(n)
+            _kernel.advance_and_gather(self._t_start + self._k * dt, self._x, u, self._opa,
+                                       model.K, dt, n, L, X, self._k, self._win, _LOAD_INDEX,
+                                       self._y, self._c4, self._s4, self._pub_idx)
+            self._k = max(self._k, k_end)
+            self._finish_outputs(t_end)
+            return True
+        if n > 0:
+            L, X = self._buffers(n)
+            _kernel.rk4_run_window(self._t_start + self._k * dt, self._x, u, self._opa, model.K,
+                                   dt, n, L, X, self._k, self._win, _LOAD_INDEX)
+            self._k = k_end
+        t_grid = self._t_start + self._k * dt
+        xo, last = self._partial(model, t_grid, self._x, u, self._op, t_end - t_grid)
         self._publish(last, xo, t_end)
         return True
 
-    def _push(self, rows, psi):
-        N = self._win.shape[0]
-        rows = rows[-N:]
-        psi = psi[-N:]
-        m = rows.shape[0]
-        idx = (self._win_head + np.arange(m)) % N
-        self._win[idx] = rows
-        self._win_psi[idx] = psi
-        self._win_head = (self._win_head + m) % N
-        self._win_count = min(N, self._win_count + m)
-
     def _publish(self, loads, x, t):
-        o = self.out
-        names = _kernel.LOAD_NAMES
-        for key in ("Fz", "Fx", "Fy", "Fz_hub", "Mx", "My", "Mz"):
-            o[key] = float(loads[names.index(key)])
-        N = self._win.shape[0]
-        c4 = np.cos(4.0 * self._win_psi)
-        s4 = np.sin(4.0 * self._win_psi)
-        cc = 2.0 / N * (c4 @ self._win)
-        ss = 2.0 / N * (s4 @ self._win)
-        o["Fz_0"] = float(self._win[:, 0].mean())
-        for j, ch in enumerate(HARM_CHANNELS):
-            o[f"{ch}_4c"] = float(cc[j])
-            o[f"{ch}_4s"] = float(ss[j])
-        o["psi"] = float((self._model.omega * t) % (2.0 * math.pi))
-        p = self._model.params
-        mu = self._op.speed_m_s * math.cos(self._op.alpha_shaft_rad) / p.tip_speed_m_s
-        o["inflow_ratio"] = mu * math.tan(self._op.alpha_shaft_rad) + self._op.lambda_i
-        for i in range(4):
-            o[f"beta_{i + 1}"] = float(x[6 * i])
-            o[f"zeta_{i + 1}"] = float(x[6 * i + 1])
-            o[f"theta_{i + 1}"] = float(x[6 * i + 2])
-            o[f"Theta_{i + 1}"] = float(loads[_kernel.L_THETA + i])
-            o[f"eta_{i + 1}"] = float(loads[_kernel.L_ETA + i])
+        _kernel.gather_packed(self._y, loads, x, self._win, self._c4, self._s4, self._pub_idx)
+        self._finish_outputs(t)
+
+    def _finish_outputs(self, t):
+        y = self._y
+        oi = self._out_index
+        y[oi["Fz_0"]] = self._win[:, 0].sum() / self._win.shape[0]
+        y[oi["psi"]] = (self._model.omega * t) % (2.0 * math.pi)
+        y[oi["inflow_ratio"]] = self._inflow_ratio
 
     # ---------------------------------------------------------------- FMU state
     def _get_fmu_state(self):
@@ -407,9 +429,7 @@ class EC145Rotor(Fmi2Slave):
             "t_start": self._t_start, "k": self._k,
             "x": None if self._x is None else self._x.tolist(),
             "win": None if self._win is None else self._win.tolist(),
-            "win_psi": None if self._win_psi is None else self._win_psi.tolist(),
-            "win_count": self._win_count, "win_head": self._win_head,
-            "out": dict(self.out), "rotor": dict(self.rotor),
+            "y": self._y.tolist(), "rotor": dict(self.rotor),
             "flap_saturated": self.flap_saturated, "failed": self.failed,
             "bad_inputs": sorted(self.bad_inputs),
             "op": None if self._op is None else [self._op.speed_m_s, self._op.alpha_shaft_rad,
@@ -428,10 +448,7 @@ class EC145Rotor(Fmi2Slave):
         self._k = internal["k"]
         self._x = None if internal["x"] is None else np.array(internal["x"])
         self._win = None if internal["win"] is None else np.array(internal["win"])
-        self._win_psi = None if internal["win_psi"] is None else np.array(internal["win_psi"])
-        self._win_count = internal["win_count"]
-        self._win_head = internal["win_head"]
-        self.out = dict(internal["out"])
+        self._y = np.array(internal["y"])
         self.flap_saturated = internal["flap_saturated"]
         self.failed = internal["failed"]
         self.bad_inputs = set(internal["bad_inputs"])
@@ -442,3 +459,4 @@ class EC145Rotor(Fmi2Slave):
                     or self._model.steps_per_rev != internal["steps_per_rev"]):
                 self._model = _model.RotorModel(params, internal["steps_per_rev"])
             self.integrator_step = self._model.dt
+            self._setup_tables()
