@@ -287,3 +287,38 @@ def test_off_grid_communication_step_keeps_grid_dynamics(rotor_fmu, trims, model
                 assert s.get("zeta_2") == pytest.approx(res.states[i, 7], rel=1e-10)
             else:
                 assert math.isfinite(s.get("Fz"))
+
+
+def test_runs_in_a_c_host(rotor_fmu, tmp_path):
+    """ecospy's command-line engine (a C++ program, no Python of its own) runs the FMU when the
+    interpreter's libpython is preloaded and its environment is first on PATH (README)."""
+    import csv
+    import os
+    import subprocess
+    import sys
+    import sysconfig
+    from pathlib import Path
+
+    ecospy = pytest.importorskip("ecospy")
+    exe = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not exe.exists():
+        pytest.skip("ecospy ships no ecos executable for this platform")
+    os.chmod(exe, 0o755)
+    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("INSTSONAME")
+    env = dict(os.environ, LD_PRELOAD=str(libpython),
+               PATH=str(Path(sys.executable).parent) + os.pathsep + os.environ["PATH"])
+    n = 10
+    subprocess.run([str(exe), "simulate", "--path", str(rotor_fmu), "--stopTime",
+                    repr(n * STEP), "--stepSize", repr(STEP), "--noParallel", "-l", "warn"],
+                   cwd=tmp_path, env=env, check=True, capture_output=True, timeout=300)
+    rows = list(csv.reader((tmp_path / "EC145Rotor.csv").open()))
+    head = [h.strip() for h in rows[0]]
+    last = [float(v) for v in rows[-1]]
+    got = {name: last[head.index(f"instance::{name}[REAL]")] for name in ("Fz", "Fz_4c", "beta_1")}
+    with Slave(rotor_fmu, "ref") as s:
+        s.initialize()
+        for k in range(n):
+            s.step(k * STEP, STEP)
+        ref = {name: s.get(name) for name in got}
+    for name in got:  # the CSV has 6 decimals
+        assert got[name] == pytest.approx(ref[name], abs=2e-6), name
