@@ -38,7 +38,9 @@ def load_time(cache_dir: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def run_ratio(sim_seconds: float = 20.0) -> tuple[float, float]:
+def run_ratio(sim_seconds: float = 20.0, repeats: int = 5) -> tuple[float, float]:
+    """Best-of-``repeats`` wall times of the same run, direct and through the FMU, interleaved
+    so that both see the same machine load."""
     from cosim.fmi_host import Slave
     from fmu_rotor.model import RotorModel
     from fmu_rotor.trim import trim
@@ -49,19 +51,24 @@ def run_ratio(sim_seconds: float = 20.0) -> tuple[float, float]:
     step = 8 * model.dt
     n = int(round(sim_seconds / step))
     model.simulate(tr.orbit.x0, tr.u, op, 1.0)  # warm-up
-    t0 = time.perf_counter()
-    model.simulate(tr.orbit.x0, tr.u, op, n * step)
-    direct = time.perf_counter() - t0
+    direct = fmu = float("inf")
     with Slave(FMU, "bench") as s:
         s.initialize()
         names = ["Fz", "Fz_4c", "Fz_4s"]
-        for k in range(10):  # warm-up
+        k = 0
+        for _ in range(10):  # warm-up
             s.step(k * step, step)
-        t0 = time.perf_counter()
-        for k in range(10, 10 + n):
-            s.step(k * step, step)
-            s.get_reals(names)
-        fmu = time.perf_counter() - t0
+            k += 1
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            model.simulate(tr.orbit.x0, tr.u, op, n * step)
+            direct = min(direct, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for _ in range(n):
+                s.step(k * step, step)
+                s.get_reals(names)
+                k += 1
+            fmu = min(fmu, time.perf_counter() - t0)
     return direct, fmu
 
 
@@ -72,7 +79,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cold_dir:
         cold = load_time(cold_dir)
         warm = load_time(cold_dir)
-    print(f"20 s at 100 kt: direct core {direct:.3f} s, FMU via fmpy {fmu:.3f} s "
+    print(f"20 s at 100 kt, best of 5: direct core {direct:.3f} s, FMU via fmpy {fmu:.3f} s "
           f"(real-time factor {20 / fmu:.0f}x through the FMU)")
     print(f"load+instantiate+initialise: cold {cold:.2f} s (compiles the kernels), "
           f"warm {warm:.2f} s")

@@ -322,3 +322,13 @@ def test_runs_in_a_c_host(rotor_fmu, tmp_path):
         ref = {name: s.get(name) for name in got}
     for name in got:  # the CSV has 6 decimals
         assert got[name] == pytest.approx(ref[name], abs=2e-6), name
+
+
+def test_communication_point_must_continue_the_last_step(rotor_fmu):
+    with Slave(rotor_fmu, "gap") as s:
+        s.initialize()
+        s.step(0.0, STEP)
+        with pytest.raises(FMICallException):
+            s.step(5 * STEP, STEP)  # skips time
+        assert any("does not continue" in m for m in s.messages_at_least("error"))
+        s.step(STEP, STEP)  # the right point is still accepted

@@ -221,6 +221,7 @@ class EC145Rotor(Fmi2Slave):
                                                     step_size=8 * period / n)
         # ------------------------------------------------------------ internal state
         self._t_start = 0.0
+        self._t_now = 0.0
         self._k = 0
         self._x = None
         self._win = None
@@ -287,6 +288,7 @@ class EC145Rotor(Fmi2Slave):
         self._op = op
         self._x = x
         self._k = 0
+        self._t_now = self._t_start
         self.integrator_step = model.dt
         # one revolution of loads ahead of t_start equals the one before it (periodic orbit);
         # the sample of grid point k lives in slot k mod N of the window
@@ -383,10 +385,16 @@ class EC145Rotor(Fmi2Slave):
             self.log(f"do_step: communication step must be > 0, got {step_size!r}",
                      fmi.Fmi2Status.error)
             return False
+        t_now = float(current_time)
+        if abs(t_now - self._t_now) > 1e-9 * max(1.0, abs(t_now)):
+            self.log(f"do_step: communication point {t_now!r} s does not continue the last "
+                     f"step, which ended at {self._t_now!r} s", fmi.Fmi2Status.error)
+            return False
         model = self._model
         dt = model.dt
         u = self._limited_inputs()
-        t_end = float(current_time) + h
+        t_end = t_now + h
+        self._t_now = t_end
         k_end = int(math.floor((t_end - self._t_start) / dt + 1e-7))
         n = k_end - self._k
         t_grid = self._t_start + k_end * dt
@@ -426,7 +434,7 @@ class EC145Rotor(Fmi2Slave):
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
         state["__internal__"] = {
-            "t_start": self._t_start, "k": self._k,
+            "t_start": self._t_start, "k": self._k, "t_now": self._t_now,
             "x": None if self._x is None else self._x.tolist(),
             "win": None if self._win is None else self._win.tolist(),
             "y": self._y.tolist(), "rotor": dict(self.rotor),
@@ -446,6 +454,7 @@ class EC145Rotor(Fmi2Slave):
         self.rotor = dict(internal["rotor"])
         self._t_start = internal["t_start"]
         self._k = internal["k"]
+        self._t_now = internal["t_now"]
         self._x = None if internal["x"] is None else np.array(internal["x"])
         self._win = None if internal["win"] is None else np.array(internal["win"])
         self._y = np.array(internal["y"])
