@@ -87,8 +87,6 @@ def load_trim(path: Path, speed_kt: float, steps_per_rev: int):
 def cmd_run(args) -> int:
     import numpy as np
 
-    from fmu_rotor.harmonics import sliding_harmonics
-
     if not args.no_control:
         print("note: the closed loop needs the H-infinity controller FMU, which this version "
               "does not build yet; running the open-loop trimmed rotor instead.")
@@ -96,9 +94,8 @@ def cmd_run(args) -> int:
     op = tr.operating_point(model)
     res = model.simulate(tr.orbit.x0, tr.u, op, args.duration)
     N = model.steps_per_rev
-    fz = res.load("Fz")
-    c4, s4 = sliding_harmonics(fz, res.psi, 4, N)
-    c0, _ = sliding_harmonics(fz, res.psi, 0, N)
+    c4, s4 = res.harmonic("Fz", 4)
+    c0, _ = res.harmonic("Fz", 0)
     amp = np.hypot(c4, s4)
     last = slice(-N, None)
     print(f"open loop at {args.speed:g} kt ({op.speed_m_s:.2f} m/s), {args.duration:g} s, "
@@ -209,6 +206,32 @@ def cmd_build_fmus(args) -> int:
     return 0
 
 
+def cmd_identify(args) -> int:
+    from cosim.identify import run
+
+    fmu = Path(args.fmu)
+    if not fmu.exists():
+        rc = cmd_build_fmus(argparse.Namespace(dest=str(fmu.parent), trim=args.trim,
+                                               steps_per_rev=args.steps_per_rev))
+        if rc:
+            return rc
+    print(f"Identification: 1 deg steps in eta_4c and eta_4s at "
+          f"{', '.join(f'{v:g}' for v in args.speeds)} kt on {fmu}")
+    t0 = time.perf_counter()
+    doc = run(fmu, args.speeds, Path(args.out), Path(args.figures))
+    print(f"\n{'V [kt]':>7} {'min fit':>8} {'damping':>13} {'time const. [s]':>16} "
+          f"{'bandwidth':>10} {'peak':>12}")
+    for c in doc["conditions"]:
+        fits = [e["fit_percent"] for e in c["elements"]]
+        damp = [d for e in c["elements"] for d in e["damping"]]
+        tau = [t for e in c["elements"] for t in e["time_constants_s"]]
+        print(f"{c['speed_kt']:7.0f} {min(fits):7.2f}% {min(damp):6.3f}-{max(damp):5.3f} "
+              f"{min(tau):7.3f}-{max(tau):6.3f} {c['bandwidth_rad_s']:7.2f} r/s "
+              f"{c['peak_N_per_rad'] * math.pi / 180:8.0f} N/deg")
+    print(f"wrote {args.out} and figures in {args.figures} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def _default_speeds():
     from fmu_rotor.trim import TRIM_SPEEDS_KT
 
@@ -247,6 +270,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trim", default=str(BUILD / "trim.json"),
                    help="trim table bundled in the rotor FMU (made when missing)")
     p.set_defaults(func=cmd_build_fmus)
+
+    p = sub.add_parser("identify", help="identify the 2x2 4/rev models, write build/plants.json")
+    p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
+    p.add_argument("--fmu", default=str(BUILD / "EC145Rotor.fmu"),
+                   help="rotor FMU (built when missing)")
+    p.add_argument("--trim", default=str(BUILD / "trim.json"))
+    p.add_argument("--out", default=str(BUILD / "plants.json"))
+    p.add_argument("--figures", default=str(BUILD / "figures"))
+    p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")

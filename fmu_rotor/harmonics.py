@@ -35,12 +35,24 @@ def window_harmonics(samples: np.ndarray, psi: np.ndarray, n: int) -> tuple[np.n
     return 2.0 / N * (samples * c).sum(axis=0), 2.0 / N * (samples * s).sum(axis=0)
 
 
+def ripple_filter_length(samples_per_rev: int) -> int:
+    """Samples of the 1/8-revolution moving average that follows the one-revolution analysis.
+
+    Demodulating a *transient* 4/rev signal with cos/sin(4 psi) leaves an 8/rev ripple that a
+    one-revolution window does not cancel (it does for periodic signals); a moving average over
+    exactly 1/8 revolution has its zeros at 8/rev and its multiples and removes it, at the cost
+    of 1/16 revolution of delay.  Periodic signals are unaffected.
+    """
+    return max(1, int(samples_per_rev) // 8)
+
+
 def sliding_harmonics(signal: np.ndarray, psi: np.ndarray, n: int,
-                      samples_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
+                      samples_per_rev: int, smoothing: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Sliding one-revolution harmonic analysis of a sampled history.
 
-    Element ``k`` uses samples ``k - N + 1 .. k`` (``N = samples_per_rev``); the first
-    ``N - 1`` elements, which lack a whole revolution, are NaN.
+    Element ``k`` uses samples ``k - N + 1 .. k`` (``N = samples_per_rev``), followed by a
+    moving average over the last ``smoothing`` results (1: none; the rotor outputs use
+    :func:`ripple_filter_length`).  Elements without enough samples are NaN.
 
     Parameters
     ----------
@@ -62,12 +74,19 @@ def sliding_harmonics(signal: np.ndarray, psi: np.ndarray, n: int,
     if L < N:
         return out_c, out_s
     box = np.ones(N)
+    M = int(smoothing)
+    if M < 1:
+        raise ValueError(f"smoothing: must be >= 1, got {smoothing!r}")
+    if L < N + M - 1:
+        return out_c, out_s
+    # cascade of the N-sample and M-sample boxcars: a trapezoid of N + M - 1 samples
+    box = np.convolve(box, np.ones(M)) / M
     if n == 0:
-        out_c[N - 1:] = np.convolve(signal, box, "valid") / N
-        out_s[N - 1:] = 0.0
+        out_c[N + M - 2:] = np.convolve(signal, box, "valid") / N
+        out_s[N + M - 2:] = 0.0
     else:
-        out_c[N - 1:] = 2.0 / N * np.convolve(signal * np.cos(n * psi), box, "valid")
-        out_s[N - 1:] = 2.0 / N * np.convolve(signal * np.sin(n * psi), box, "valid")
+        out_c[N + M - 2:] = 2.0 / N * np.convolve(signal * np.cos(n * psi), box, "valid")
+        out_s[N + M - 2:] = 2.0 / N * np.convolve(signal * np.sin(n * psi), box, "valid")
     return out_c, out_s
 
 

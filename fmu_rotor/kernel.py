@@ -505,36 +505,51 @@ def rk4_run_window(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist, k0, win, cha
 
 @njit(cache=True)
 def advance_and_gather(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist, k0, win, channels, y,
-                       c4, s4, idx):
-    """One co-simulation step on the integration grid: :func:`rk4_run_window` and then
-    :func:`gather_outputs` from the final loads and state.
-
-    ``idx`` (6, m) int64 packs the index rows loads_dst, loads_src, x_dst, x_src, c_dst, s_dst,
-    each padded with -1.
+                       c4, s4, w, idx):
+    """One co-simulation step on the integration grid: :func:`rk4_run_window`, then
+    :func:`gather_packed` from the final loads, state and window (newest grid index
+    ``k0 + nsteps``).
     """
     if nsteps > 0:
         rk4_run_window(t0, x, u, op, K, dt, nsteps, loads_hist, x_hist, k0, win, channels)
     else:
         rotor_eval(t0, x, u, op, K, x_hist[0], loads_hist[0])
     last = loads_hist[nsteps] if nsteps > 0 else loads_hist[0]
-    gather_packed(y, last, x, win, c4, s4, idx)
+    gather_packed(y, last, x, win, c4, s4, w, k0 + nsteps, idx)
 
 
 @njit(cache=True)
-def gather_packed(y, loads, x, win, c4, s4, idx):
-    """Output vector from loads, state and window (index rows as in advance_and_gather)."""
+def gather_packed(y, loads, x, win, c4, s4, w, k_now, idx):
+    """Fill an output vector from the loads, the state and the load window.
+
+    ``idx`` (7, m) int64 packs the index rows loads_dst, loads_src, x_dst, x_src, c_dst, s_dst,
+    mean_dst (padded with -1).  The window ``win`` (L, C) holds grid sample k in row k mod L;
+    ``w`` (L,) are the weights by age (0 = newest) of the cascaded one-revolution and ripple
+    filters, ``c4``/``s4`` (N,) cos/sin(4 psi) of grid index k mod N.  Outputs:
+    4/rev cos = 2 sum_a w_a f_(k-a) c4_(k-a), likewise sin, mean = sum_a w_a f_(k-a).
+    """
     for i in range(idx.shape[1]):
         if idx[0, i] >= 0:
             y[idx[0, i]] = loads[idx[1, i]]
         if idx[2, i] >= 0:
             y[idx[2, i]] = x[idx[3, i]]
+    L = win.shape[0]
+    N = c4.shape[0]
     for c in range(win.shape[1]):
         sc = 0.0
         ss = 0.0
-        for r in range(win.shape[0]):
-            sc += c4[r] * win[r, c]
-            ss += s4[r] * win[r, c]
+        sm = 0.0
+        for a in range(L):
+            k = k_now - a
+            r = k % L
+            j = k % N
+            f = w[a] * win[r, c]
+            sc += c4[j] * f
+            ss += s4[j] * f
+            sm += f
         if idx[4, c] >= 0:
-            y[idx[4, c]] = sc
+            y[idx[4, c]] = 2.0 * sc
         if idx[5, c] >= 0:
-            y[idx[5, c]] = ss
+            y[idx[5, c]] = 2.0 * ss
+        if idx[6, c] >= 0:
+            y[idx[6, c]] = sm

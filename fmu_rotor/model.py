@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kernel
-from .harmonics import sliding_harmonics
+from .harmonics import ripple_filter_length, sliding_harmonics
 from .params import N_BLADES, RotorParams
 
 #: Default integration steps per revolution (RK4).  Halving the step changes the 4/rev Fz
@@ -83,9 +83,15 @@ class SimResult:
         """History of one load channel by its name in ``LOAD_NAMES``."""
         return self.loads[:, LOAD_NAMES.index(name)]
 
-    def harmonic(self, name: str, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Sliding one-revolution cos/sin coefficients of a load channel."""
-        return sliding_harmonics(self.load(name), self.psi, n, self.samples_per_rev)
+    def harmonic(self, name: str, n: int, smoothing: int | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Sliding one-revolution cos/sin coefficients of a load channel.
+
+        ``smoothing`` defaults to the 1/8-revolution ripple filter of the FMU outputs
+        (:func:`~fmu_rotor.harmonics.ripple_filter_length`); 1 gives the plain window.
+        """
+        M = ripple_filter_length(self.samples_per_rev) if smoothing is None else smoothing
+        return sliding_harmonics(self.load(name), self.psi, n, self.samples_per_rev, M)
 
 
 class RotorModel:

@@ -1,6 +1,5 @@
 """The rotor FMU: conformance, state, robustness, other engines, equivalence with the core."""
 
-import json
 import math
 import zipfile
 from xml.etree import ElementTree as ET
@@ -14,27 +13,10 @@ from fmpy.validation import validate_fmu
 from pythonfmu import FmuBuilder
 
 from cosim.fmi_host import FMICallException, Slave
-from cosim.fmu_build import build_fmus
 from fmu_rotor.model import RotorModel
 from fmu_rotor.trim import KNOT
 
 STEP = 8 * RotorModel().dt  # the FMU's default communication step
-
-
-@pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory, trims):
-    d = tmp_path_factory.mktemp("fmus")
-    trim_path = d / "trim.json"
-    model = RotorModel()
-    trim_path.write_text(json.dumps({"steps_per_rev": model.steps_per_rev,
-                                     "conditions": [trims[v].to_json() for v in sorted(trims)]}))
-    build_fmus(d, trim_path)
-    return d
-
-
-@pytest.fixture(scope="session")
-def rotor_fmu(fmu_dir):
-    return fmu_dir / "EC145Rotor.fmu"
 
 
 def _md(fmu):
@@ -114,7 +96,7 @@ def test_equivalence_with_core(rotor_fmu, trims, model):
             fz, fz4c, fz4s, beta = s.get_reals(["Fz", "Fz_4c", "Fz_4s", "beta_2"])
             assert fz == pytest.approx(res.load("Fz")[i], rel=1e-10)
             assert beta == pytest.approx(res.states[i, 6], rel=1e-10)
-            if i >= model.steps_per_rev:
+            if not np.isnan(c4[i]):  # the core's window is full
                 assert fz4c == pytest.approx(c4[i], rel=1e-10, abs=1e-8)
                 assert fz4s == pytest.approx(s4[i], rel=1e-10, abs=1e-8)
 

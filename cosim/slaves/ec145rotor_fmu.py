@@ -42,6 +42,7 @@ _model = import_module(core.__name__ + ".model")
 _kernel = import_module(core.__name__ + ".kernel")
 _trim = import_module(core.__name__ + ".trim")
 _params = import_module(core.__name__ + ".params")
+_harm = import_module(core.__name__ + ".harmonics")
 
 C = fmi.Fmi2Causality
 V = fmi.Fmi2Variability
@@ -158,8 +159,9 @@ class EC145Rotor(Fmi2Slave):
         # ------------------------------------------------------------ outputs
         outputs = [
             ("Fz", "N", None, "total vertical aerodynamic force of the four blades (paper eq. 10)"),
-            ("Fz_0", "N", None, "mean of Fz over the last revolution"),
-            ("Fz_4c", "N", None, "4/rev cosine Fourier coefficient of Fz over the last revolution"),
+            ("Fz_0", "N", None, "mean of Fz over the last revolution (same filter as Fz_4c)"),
+            ("Fz_4c", "N", None, "4/rev cosine Fourier coefficient of Fz: one-revolution "
+                                 "window, then a 1/8-revolution moving average"),
             ("Fz_4s", "N", None, "4/rev sine Fourier coefficient of Fz over the last revolution"),
             ("Fx", "N", None, "hub force along shaft x (aft), from blade root loads"),
             ("Fy", "N", None, "hub force along shaft y (starboard), from blade root loads"),
@@ -206,9 +208,10 @@ class EC145Rotor(Fmi2Slave):
         self._pub_x_src = np.array([6 * i + j for i in range(4) for j in range(3)])
         self._pub_c_dst = np.array([oi[c] for c, _ in _HARM_NAMES])
         self._pub_s_dst = np.array([oi[s] for _, s in _HARM_NAMES])
+        mean_dst = np.array([oi["Fz_0"]] + [-1] * (len(HARM_CHANNELS) - 1))
         rows = (self._pub_loads_dst, self._pub_loads_src, self._pub_x_dst, self._pub_x_src,
-                self._pub_c_dst, self._pub_s_dst)
-        self._pub_idx = np.full((6, max(len(r) for r in rows)), -1, dtype=np.int64)
+                self._pub_c_dst, self._pub_s_dst, mean_dst)
+        self._pub_idx = np.full((7, max(len(r) for r in rows)), -1, dtype=np.int64)
         for r, vals in enumerate(rows):
             self._pub_idx[r, :len(vals)] = vals
         self.flap_saturated = False
@@ -292,12 +295,17 @@ class EC145Rotor(Fmi2Slave):
         self.integrator_step = model.dt
         # one revolution of loads ahead of t_start equals the one before it (periodic orbit);
         # the sample of grid point k lives in slot k mod N of the window
+        # the window holds N + M - 1 grid samples (one revolution, then the 1/8-revolution
+        # ripple filter); on the periodic orbit the samples before t_start are those of the
+        # revolution after it
         N = model.steps_per_rev
-        self._win = np.empty((N, len(HARM_CHANNELS)))
         self._setup_tables()
+        Lw = self._w.size
+        self._win = np.empty((Lw, len(HARM_CHANNELS)))
         L, X = self._buffers(N)
-        _kernel.rk4_run_window(self._t_start, x.copy(), u, self._opa, model.K, model.dt, N, L, X,
-                               0, self._win, _LOAD_INDEX)
+        _kernel.rk4_run(self._t_start, x.copy(), u, self._opa, model.K, model.dt, N, L, X)
+        ks = np.arange(-(Lw - 1), 1)
+        self._win[ks % Lw] = L[ks % N][:, _LOAD_INDEX]
         self._publish(L[0], x, self._t_start)
         self.log(f"initialised at {speed_kt:.2f} kt, theta_0 = {math.degrees(self.theta_0):.4f} "
                  f"deg, alpha_shaft = {math.degrees(self.alpha_shaft):.4f} deg, dt = "
@@ -345,8 +353,10 @@ class EC145Rotor(Fmi2Slave):
         model = self._model
         N = model.steps_per_rev
         psi = model.omega * (self._t_start + model.dt * np.arange(N))
-        self._c4 = 2.0 / N * np.cos(4.0 * psi)
-        self._s4 = 2.0 / N * np.sin(4.0 * psi)
+        self._c4 = np.cos(4.0 * psi)
+        self._s4 = np.sin(4.0 * psi)
+        M = _harm.ripple_filter_length(N)
+        self._w = np.convolve(np.ones(N), np.ones(M)) / (N * M)
         self._u_buf = np.zeros(5)
         self._opa = self._op.as_array()
         self._bufs = {}
@@ -405,7 +415,7 @@ class EC145Rotor(Fmi2Slave):
             L, X = self._buffers(n)
             _kernel.advance_and_gather(self._t_start + self._k * dt, self._x, u, self._opa,
                                        model.K, dt, n, L, X, self._k, self._win, _LOAD_INDEX,
-                                       self._y, self._c4, self._s4, self._pub_idx)
+                                       self._y, self._c4, self._s4, self._w, self._pub_idx)
             self._k = max(self._k, k_end)
             self._finish_outputs(t_end)
             return True
@@ -420,13 +430,13 @@ class EC145Rotor(Fmi2Slave):
         return True
 
     def _publish(self, loads, x, t):
-        _kernel.gather_packed(self._y, loads, x, self._win, self._c4, self._s4, self._pub_idx)
+        _kernel.gather_packed(self._y, loads, x, self._win, self._c4, self._s4, self._w, self._k,
+                              self._pub_idx)
         self._finish_outputs(t)
 
     def _finish_outputs(self, t):
         y = self._y
         oi = self._out_index
-        y[oi["Fz_0"]] = self._win[:, 0].sum() / self._win.shape[0]
         y[oi["psi"]] = (self._model.omega * t) % (2.0 * math.pi)
         y[oi["inflow_ratio"]] = self._inflow_ratio
 

@@ -1,0 +1,108 @@
+"""``obc identify``: step experiments on the rotor FMU, fits, build/plants.json and figures."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from controller.plants import INPUTS, OUTPUTS, StepRecord, identify, plants_json
+from cosim.experiments import run_steps
+
+
+def collect(fmu_path: Path, speeds, progress=print) -> list[StepRecord]:
+    """Run the step experiments at every speed (one fresh FMU instance per speed)."""
+    recs = []
+    for v in speeds:
+        t0 = time.perf_counter()
+        d = run_steps(fmu_path, float(v))
+        recs.append(StepRecord(d.speed_kt, d.time, d.u, d.y, d.amplitude_rad, d.t_step,
+                               d.sample_time))
+        if progress:
+            progress(f"  {v:5.0f} kt: 2 step experiments, {d.time.size} samples at "
+                     f"{d.sample_time * 1e3:.2f} ms ({time.perf_counter() - t0:.1f} s)")
+    return recs
+
+
+def plot_steps(models, records, fig_dir: Path) -> list[Path]:
+    """Identified vs nonlinear step responses, one figure per speed (paper Figs. 2-7)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for m, rec in zip(models, records):
+        fig, ax = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+        for i in range(2):
+            for j in range(2):
+                e = m.elements[i][j]
+                y = rec.y[INPUTS[j]][OUTPUTS[i]]
+                a = ax[i, j]
+                a.plot(rec.time, y / 1e3, lw=1.2, label="nonlinear rotor (FMU)")
+                a.plot(rec.time, e.y_hat / 1e3, "--", lw=1.2,
+                       label=f"4-pole model, fit {e.fit_percent:.1f} %")
+                a.set_title(f"u{j + 1} = {INPUTS[j]} -> y{i + 1} = {OUTPUTS[i]}", fontsize=9)
+                a.grid(alpha=0.3)
+                a.legend(fontsize=7)
+                if j == 0:
+                    a.set_ylabel("unbiased 4/rev Fz [kN]")
+                if i == 1:
+                    a.set_xlabel("time [s]")
+        fig.suptitle(f"1 deg flap steps at {m.speed_kt:g} kt")
+        fig.tight_layout()
+        p = fig_dir / f"ident_steps_{m.speed_kt:g}kt.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def plot_singular_values(models, fig_dir: Path) -> Path:
+    """Singular values of all identified models (paper Fig. 8)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = np.logspace(-1, 3, 600)
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for m in models:
+        sv = m.singular_values(w) * np.pi / 180.0  # N per deg
+        line, = ax.loglog(w, sv[:, 0], label=f"{m.speed_kt:g} kt")
+        ax.loglog(w, sv[:, 1], "--", color=line.get_color(), lw=0.8)
+    ax.set_xlabel("frequency [rad/s]")
+    ax.set_ylabel("singular values [N/deg]")
+    ax.set_title("Identified 2x2 models: singular values (solid: max, dashed: min)")
+    ax.grid(which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    p = fig_dir / "ident_singular_values.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
+
+
+def run(fmu_path: Path, speeds, out: Path, fig_dir: Path, progress=print) -> dict:
+    """Experiments, fits, JSON and figures; returns the JSON document."""
+    t0 = time.perf_counter()
+    recs = collect(fmu_path, speeds, progress)
+    t1 = time.perf_counter()
+
+    def show(v, i, j, fit):
+        if progress:
+            progress(f"  {v:5.0f} kt  {INPUTS[j]} -> {OUTPUTS[i]}: fit {fit.fit_percent:6.2f} %,"
+                     f" DC {fit.dc_gain * np.pi / 180:9.1f} N/deg")
+
+    models = identify(recs, progress=show)
+    t2 = time.perf_counter()
+    doc = plants_json(models, recs)
+    doc["timing_s"] = {"experiments": t1 - t0, "fits": t2 - t1}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1) + "\n")
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    plot_steps(models, recs, fig_dir)
+    plot_singular_values(models, fig_dir)
+    return doc
