@@ -8,33 +8,16 @@ Fz_4s are recorded at every communication point, unbiased by their trimmed value
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from controller.plants import INPUTS, OUTPUTS, StepRecord
 from cosim.fmi_host import Slave
 from fmu_rotor.trim import KNOT
 
-INPUTS = ("eta_4c", "eta_4s")
-OUTPUTS = ("Fz_4c", "Fz_4s")
-
-
-@dataclass
-class StepData:
-    """Sampled step experiments at one speed: ``y[input][output]`` arrays, ``u`` the input."""
-
-    speed_kt: float
-    time: np.ndarray
-    u: np.ndarray  # (K,) input held over [t_k, t_k+1), rad
-    y: dict  # y[input][output] -> (K,) unbiased, N
-    amplitude_rad: float
-    t_step: float
-    sample_time: float
-    bias: dict  # trimmed Fz_4c, Fz_4s
-
 
 def run_steps(fmu_path, speed_kt: float, *, amplitude_rad: float = math.radians(1.0),
-              t_step: float = 0.2, duration: float = 4.0, substeps: int = 4) -> StepData:
+              t_step: float = 0.2, duration: float = 4.0, substeps: int = 4) -> StepRecord:
     """Run the two step experiments at ``speed_kt`` on a fresh FMU instance.
 
     ``substeps`` integration steps per communication step set the sample time.
@@ -46,18 +29,18 @@ def run_steps(fmu_path, speed_kt: float, *, amplitude_rad: float = math.radians(
         k_step = int(round(t_step / Ts))
         time = Ts * np.arange(K)
         u = np.where(np.arange(K) >= k_step, amplitude_rad, 0.0)
-        bias = dict(zip(OUTPUTS, s.get_reals(OUTPUTS)))
+        bias = dict(zip(OUTPUTS, s.get_reals(list(OUTPUTS))))
         state = s.fmu.getFMUstate()
         y = {}
         for name in INPUTS:
             s.fmu.setFMUstate(state)
             s.set(eta_4c=0.0, eta_4s=0.0)
             rec = np.empty((K, 2))
-            rec[0] = s.get_reals(OUTPUTS)
+            rec[0] = s.get_reals(list(OUTPUTS))
             for k in range(K - 1):
                 s.set(**{name: u[k]})
                 s.step(time[k], Ts)
-                rec[k + 1] = s.get_reals(OUTPUTS)
+                rec[k + 1] = s.get_reals(list(OUTPUTS))
             y[name] = {o: rec[:, j] - bias[o] for j, o in enumerate(OUTPUTS)}
         s.fmu.freeFMUstate(state)
-    return StepData(speed_kt, time, u, y, amplitude_rad, k_step * Ts, Ts, bias)
+    return StepRecord(speed_kt, time, u, y, amplitude_rad, k_step * Ts, Ts)

@@ -18,8 +18,7 @@ def collect(fmu_path: Path, speeds, progress=print) -> list[StepRecord]:
     for v in speeds:
         t0 = time.perf_counter()
         d = run_steps(fmu_path, float(v))
-        recs.append(StepRecord(d.speed_kt, d.time, d.u, d.y, d.amplitude_rad, d.t_step,
-                               d.sample_time))
+        recs.append(d)
         if progress:
             progress(f"  {v:5.0f} kt: 2 step experiments, {d.time.size} samples at "
                      f"{d.sample_time * 1e3:.2f} ms ({time.perf_counter() - t0:.1f} s)")

@@ -51,18 +51,23 @@ def fmi_unit(unit: str) -> str:
     return u
 
 
+def _attributes(causality, description, variability, initial) -> dict:
+    kw = {"causality": causality, "description": description}
+    if variability is not None:
+        kw["variability"] = variability
+    if initial is not None:
+        kw["initial"] = initial
+    return kw
+
+
 def add_real(slave, name: str, *, causality, description: str, unit: str = "1",
              display_unit: str | None = None, variability=None, initial=None, getter=None,
              setter=None, start=None):
     """Register a Real variable and record its unit for the modelDescription."""
     if not hasattr(slave, "fmi_units"):
         slave.fmi_units = {}
-    kw = {"causality": causality, "description": description}
-    if variability is not None:
-        kw["variability"] = variability
-    if initial is not None:
-        kw["initial"] = initial
-    var = Real(name, getter=getter, setter=setter, **kw)
+    var = Real(name, getter=getter, setter=setter,
+               **_attributes(causality, description, variability, initial))
     if start is not None:
         var.start = start
     slave.register_variable(var, nested=False)
@@ -72,22 +77,16 @@ def add_real(slave, name: str, *, causality, description: str, unit: str = "1",
 
 def add_integer(slave, name: str, *, causality, description: str, variability=None,
                 initial=None, getter=None, setter=None):
-    kw = {"causality": causality, "description": description}
-    if variability is not None:
-        kw["variability"] = variability
-    if initial is not None:
-        kw["initial"] = initial
-    slave.register_variable(Integer(name, getter=getter, setter=setter, **kw), nested=False)
+    slave.register_variable(Integer(name, getter=getter, setter=setter,
+                                    **_attributes(causality, description, variability, initial)),
+                            nested=False)
 
 
 def add_boolean(slave, name: str, *, causality, description: str, variability=None,
                 initial=None, getter=None, setter=None):
-    kw = {"causality": causality, "description": description}
-    if variability is not None:
-        kw["variability"] = variability
-    if initial is not None:
-        kw["initial"] = initial
-    slave.register_variable(Boolean(name, getter=getter, setter=setter, **kw), nested=False)
+    slave.register_variable(Boolean(name, getter=getter, setter=setter,
+                                    **_attributes(causality, description, variability, initial)),
+                            nested=False)
 
 
 def finite_setter(slave, name: str, store):
