@@ -232,6 +232,24 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_design(args) -> int:
+    from cosim.design import print_table, run
+
+    plants = Path(args.plants)
+    if not plants.exists():
+        rc = cmd_identify(argparse.Namespace(speeds=list(_default_speeds()),
+                                             fmu=str(BUILD / "EC145Rotor.fmu"), trim=args.trim,
+                                             out=str(plants), figures=args.figures,
+                                             steps_per_rev=args.steps_per_rev))
+        if rc:
+            return rc
+    t0 = time.perf_counter()
+    doc = run(plants, Path(args.trim), Path(args.out), Path(args.figures), args.speed)
+    print_table(doc)
+    print(f"wrote {args.out} and figures in {args.figures} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def _default_speeds():
     from fmu_rotor.trim import TRIM_SPEEDS_KT
 
@@ -279,6 +297,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(BUILD / "plants.json"))
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_identify)
+
+    p = sub.add_parser("design",
+                       help="H-infinity design on the 60 kt model -> build/controller.json")
+    p.add_argument("--speed", type=float, default=60.0, metavar="KT", help="design speed")
+    p.add_argument("--plants", default=str(BUILD / "plants.json"))
+    p.add_argument("--trim", default=str(BUILD / "trim.json"))
+    p.add_argument("--out", default=str(BUILD / "controller.json"))
+    p.add_argument("--figures", default=str(BUILD / "figures"))
+    p.set_defaults(func=cmd_design)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
