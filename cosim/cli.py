@@ -193,7 +193,11 @@ def cmd_build_fmus(args) -> int:
         if rc:
             return rc
     t0 = time.perf_counter()
-    paths = build_fmus(Path(args.dest), trim_path)
+    ctrl = Path(args.controller)
+    if not ctrl.exists():
+        print(f"{ctrl} missing: building the rotor FMU only (run 'obc design' for the "
+              "controller FMU)")
+    paths = build_fmus(Path(args.dest), trim_path, ctrl if ctrl.exists() else None)
     for p in paths:
         problems = validate_fmu(str(p))
         status = "valid" if not problems else f"{len(problems)} problem(s)"
@@ -212,6 +216,7 @@ def cmd_identify(args) -> int:
     fmu = Path(args.fmu)
     if not fmu.exists():
         rc = cmd_build_fmus(argparse.Namespace(dest=str(fmu.parent), trim=args.trim,
+                                               controller=str(BUILD / "controller.json"),
                                                steps_per_rev=args.steps_per_rev))
         if rc:
             return rc
@@ -283,10 +288,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("build-fmus", help="build build/EC145Rotor.fmu (FMI 2.0 co-simulation)")
+    p = sub.add_parser("build-fmus", help="build build/EC145Rotor.fmu and HinfController.fmu")
     p.add_argument("--dest", default=str(BUILD))
     p.add_argument("--trim", default=str(BUILD / "trim.json"),
                    help="trim table bundled in the rotor FMU (made when missing)")
+    p.add_argument("--controller", default=str(BUILD / "controller.json"),
+                   help="controller bundled in HinfController.fmu (built when present)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("identify", help="identify the 2x2 4/rev models, write build/plants.json")

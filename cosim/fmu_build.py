@@ -136,11 +136,41 @@ def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
     return out
 
 
-def build_fmus(dest_dir: Path, trim_path: Path | None = None) -> list[Path]:
-    """Build every FMU in a fresh Python process; returns their paths."""
+def build_controller_fmu(dest_dir: Path, controller_path: Path) -> Path:
+    """Build ``HinfController.fmu`` into ``dest_dir`` from a ``controller.json``."""
+    from pythonfmu import FmuBuilder
+
+    from cosim.slaves.fmi_support import UNITS
+
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="obc_fmu_") as tmp:
+        stage = Path(tmp)
+        shutil.copy2(SLAVES / "hinfctrl_fmu.py", stage / "hinfctrl_fmu.py")
+        shutil.copy2(SLAVES / "fmi_support.py", stage / "hinfctrl_support.py")
+        shutil.copy2(controller_path, stage / "hinfctrl_controller.json")
+        script = stage / "hinfctrl_fmu.py"
+        units = _slave_units(script, "HinfController", stage)
+        out = dest_dir / "HinfController.fmu"
+        FmuBuilder.build_FMU(script, dest=out,
+                             project_files=[stage / "hinfctrl_support.py",
+                                            stage / "hinfctrl_controller.json"],
+                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    complete_model_description(out, units, UNITS)
+    return out
+
+
+def build_fmus(dest_dir: Path, trim_path: Path | None = None,
+               controller_path: Path | None = None) -> list[Path]:
+    """Build every FMU in a fresh Python process; returns their paths.
+
+    The controller FMU is built when ``controller_path`` (a controller.json) is given.
+    """
     cmd = [sys.executable, "-m", "cosim.fmu_build", "--dest", str(dest_dir)]
     if trim_path is not None:
         cmd += ["--trim", str(trim_path)]
+    if controller_path is not None:
+        cmd += ["--controller", str(controller_path)]
     res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if res.returncode != 0:
         raise RuntimeError(f"FMU build failed:\n{res.stdout}\n{res.stderr}")
@@ -151,8 +181,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="build the project's FMUs")
     ap.add_argument("--dest", default="build")
     ap.add_argument("--trim", default=None, help="trim table to bundle (default: trim now)")
+    ap.add_argument("--controller", default=None, help="controller.json: also build the "
+                    "controller FMU")
     args = ap.parse_args(argv)
     paths = [build_rotor_fmu(Path(args.dest), Path(args.trim) if args.trim else None)]
+    if args.controller:
+        paths.append(build_controller_fmu(Path(args.dest), Path(args.controller)))
     for p in paths:
         print(p)
     return 0

@@ -33,3 +33,34 @@ def fmu_dir(tmp_path_factory, trims):
 @pytest.fixture(scope="session")
 def rotor_fmu(fmu_dir):
     return fmu_dir / "EC145Rotor.fmu"
+
+
+@pytest.fixture(scope="session")
+def rotor_records(rotor_fmu):
+    from cosim.identify import collect
+
+    return collect(rotor_fmu, (0.0, 60.0, 100.0), progress=None)
+
+
+@pytest.fixture(scope="session")
+def rotor_models(rotor_records):
+    from controller.plants import identify
+
+    return identify(rotor_records)
+
+
+@pytest.fixture(scope="session")
+def hinf_design(rotor_models):
+    from controller.hinf import design
+
+    return design([m for m in rotor_models if m.speed_kt == 60.0][0])
+
+
+@pytest.fixture(scope="session")
+def controller_fmu(tmp_path_factory, hinf_design, fmu_dir):
+    """HinfController.fmu of the session's design (built in a separate process)."""
+    d = tmp_path_factory.mktemp("ctrl")
+    path = d / "controller.json"
+    path.write_text(json.dumps(hinf_design.to_json()))
+    build_fmus(d, fmu_dir / "trim.json", path)
+    return d / "HinfController.fmu"

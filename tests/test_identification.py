@@ -55,18 +55,6 @@ def test_fit_rejects_bad_data():
 
 
 # ------------------------------------------------------------------ on the rotor FMU
-@pytest.fixture(scope="module")
-def rotor_records(rotor_fmu):
-    from cosim.identify import collect
-
-    return collect(rotor_fmu, (0.0, 60.0, 100.0), progress=None)
-
-
-@pytest.fixture(scope="module")
-def rotor_models(rotor_records):
-    return identify(rotor_records)
-
-
 def test_rotor_fits(rotor_records, rotor_models):
     """Every element >= 95 %; DC gain within 1 % of the step's final value; stable poles."""
     for rec, m in zip(rotor_records, rotor_models):

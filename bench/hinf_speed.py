@@ -1,0 +1,36 @@
+"""Benchmark: H-infinity synthesis + independent verification on the 60 kt model.
+
+Needs ``build/plants.json`` (``obc identify``).  Target <= 2 s (best of 3).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> float:
+    from controller.hinf import design
+    from controller.plants import load_models
+
+    path = ROOT / "build" / "plants.json"
+    if not path.exists():
+        sys.exit(f"{path} missing: run 'obc identify' first")
+    m60 = [m for m in load_models(path) if m.speed_kt == 60.0][0]
+    design(m60)  # imports and first-call costs
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        d = design(m60)
+        best = min(best, time.perf_counter() - t0)
+    print(f"gamma {d.gamma:.4f} (optimum {d.gamma_opt:.4f}), order {d.order}")
+    print(f"target 2 s: measured/target = {best / 2:.2f}")
+    print(f"synthesis + verification: {best:.2f} s")
+    return best
+
+
+if __name__ == "__main__":
+    main()
