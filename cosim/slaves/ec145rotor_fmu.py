@@ -383,28 +383,14 @@ class EC145Rotor(Fmi2Slave):
         return fmi.guarded(self, "do_step", self._do_step, current_time, step_size)
 
     def _do_step(self, current_time, step_size):
-        if self.failed:
-            self.log(f"refusing to step: {self.failed}", fmi.Fmi2Status.error)
+        started = fmi.begin_step(self, current_time, step_size)
+        if started is None:
             return False
-        if self.bad_inputs:
-            self.log(f"refusing to step: non-finite value set for {sorted(self.bad_inputs)}",
-                     fmi.Fmi2Status.error)
-            return False
-        h = float(step_size)
-        if not (math.isfinite(h) and h > 0.0):
-            self.log(f"do_step: communication step must be > 0, got {step_size!r}",
-                     fmi.Fmi2Status.error)
-            return False
-        t_now = float(current_time)
-        if abs(t_now - self._t_now) > 1e-9 * max(1.0, abs(t_now)):
-            self.log(f"do_step: communication point {t_now!r} s does not continue the last "
-                     f"step, which ended at {self._t_now!r} s", fmi.Fmi2Status.error)
-            return False
+        t_now, h = started
         model = self._model
         dt = model.dt
         u = self._limited_inputs()
         t_end = t_now + h
-        self._t_now = t_end
         k_end = int(math.floor((t_end - self._t_start) / dt + 1e-7))
         n = k_end - self._k
         t_grid = self._t_start + k_end * dt

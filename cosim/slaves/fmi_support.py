@@ -124,6 +124,34 @@ def _current(slave, name):
     return None
 
 
+def begin_step(slave, current_time, step_size):
+    """Common checks of ``do_step``; returns (t, h) or None after logging why not.
+
+    Refuses a failed instance, pending non-finite inputs, a step that is not finite and
+    positive, and a communication point that does not continue the last step
+    (``slave._t_now``, which this advances to t + h).
+    """
+    if slave.failed:
+        slave.log(f"refusing to step: {slave.failed}", Fmi2Status.error)
+        return None
+    if slave.bad_inputs:
+        slave.log(f"refusing to step: non-finite value set for {sorted(slave.bad_inputs)}",
+                  Fmi2Status.error)
+        return None
+    h = float(step_size)
+    if not (math.isfinite(h) and h > 0.0):
+        slave.log(f"do_step: communication step must be > 0, got {step_size!r}",
+                  Fmi2Status.error)
+        return None
+    t = float(current_time)
+    if abs(t - slave._t_now) > 1e-9 * max(1.0, abs(t)):
+        slave.log(f"do_step: communication point {t!r} s does not continue the last step, "
+                  f"which ended at {slave._t_now!r} s", Fmi2Status.error)
+        return None
+    slave._t_now = t + h
+    return t, h
+
+
 def guarded(slave, what: str, func, *args):
     """Run ``func``; on an exception log it with traceback as fmi2Error and return False."""
     try:
@@ -136,4 +164,4 @@ def guarded(slave, what: str, func, *args):
 
 
 __all__ = ["Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability", "UNITS", "add_boolean",
-           "add_integer", "add_real", "finite_setter", "fmi_unit", "guarded"]
+           "add_integer", "add_real", "begin_step", "finite_setter", "fmi_unit", "guarded"]

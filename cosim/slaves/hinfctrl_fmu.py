@@ -154,24 +154,10 @@ class HinfController(Fmi2Slave):
         return fmi.guarded(self, "do_step", self._do_step, current_time, step_size)
 
     def _do_step(self, current_time, step_size):
-        if self.failed:
-            self.log(f"refusing to step: {self.failed}", fmi.Fmi2Status.error)
+        started = fmi.begin_step(self, current_time, step_size)
+        if started is None:
             return False
-        if self.bad_inputs:
-            self.log(f"refusing to step: non-finite value set for {sorted(self.bad_inputs)}",
-                     fmi.Fmi2Status.error)
-            return False
-        h = float(step_size)
-        if not (math.isfinite(h) and h > 0.0):
-            self.log(f"do_step: communication step must be > 0, got {step_size!r}",
-                     fmi.Fmi2Status.error)
-            return False
-        t = float(current_time)
-        if abs(t - self._t_now) > 1e-9 * max(1.0, abs(t)):
-            self.log(f"do_step: communication point {t!r} s does not continue the last step, "
-                     f"which ended at {self._t_now!r} s", fmi.Fmi2Status.error)
-            return False
-        self._t_now = t + h
+        t, h = started
         if not self.enabled or t < self.engage_time - 1e-9 * max(1.0, h):
             self.eta_4c = self.eta_4s = 0.0
             return True
