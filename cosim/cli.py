@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 BUILD = Path("build")
 
 
@@ -84,56 +86,114 @@ def load_trim(path: Path, speed_kt: float, steps_per_rev: int):
 
 
 # ---------------------------------------------------------------------------- run
-def cmd_run(args) -> int:
-    import numpy as np
+def ensure_pipeline(steps_per_rev: int) -> tuple[Path, Path]:
+    """Make whatever of trim -> rotor FMU -> identification -> design -> controller FMU is
+    missing in build/; returns the two FMU paths."""
+    trim_path = BUILD / "trim.json"
+    rotor = BUILD / "EC145Rotor.fmu"
+    ctrl_json = BUILD / "controller.json"
+    ctrl = BUILD / "HinfController.fmu"
+    ns = argparse.Namespace
+    if not trim_path.exists():
+        print("[1/4] trim")
+        if cmd_trim(ns(speeds=list(_default_speeds()), out=str(trim_path),
+                       steps_per_rev=steps_per_rev)):
+            raise SystemExit(1)
+    if not rotor.exists():
+        print("[2/4] rotor FMU")
+        if cmd_build_fmus(ns(dest=str(BUILD), trim=str(trim_path), controller=str(ctrl_json),
+                             steps_per_rev=steps_per_rev)):
+            raise SystemExit(1)
+    if not (BUILD / "plants.json").exists():
+        print("[3/4] identification")
+        if cmd_identify(ns(speeds=list(_default_speeds()), fmu=str(rotor), trim=str(trim_path),
+                           out=str(BUILD / "plants.json"), figures=str(BUILD / "figures"),
+                           steps_per_rev=steps_per_rev)):
+            raise SystemExit(1)
+    if not ctrl_json.exists():
+        print("[4/4] H-infinity design")
+        if cmd_design(ns(speed=60.0, plants=str(BUILD / "plants.json"), trim=str(trim_path),
+                         out=str(ctrl_json), figures=str(BUILD / "figures"),
+                         steps_per_rev=steps_per_rev)):
+            raise SystemExit(1)
+    if not ctrl.exists():
+        if cmd_build_fmus(ns(dest=str(BUILD), trim=str(trim_path), controller=str(ctrl_json),
+                             steps_per_rev=steps_per_rev)):
+            raise SystemExit(1)
+    return rotor, ctrl
 
-    if not args.no_control:
-        print("note: the closed loop needs the H-infinity controller FMU, which this version "
-              "does not build yet; running the open-loop trimmed rotor instead.")
-    model, tr = load_trim(Path(args.trim), args.speed, args.steps_per_rev)
-    op = tr.operating_point(model)
-    res = model.simulate(tr.orbit.x0, tr.u, op, args.duration)
-    N = model.steps_per_rev
-    c4, s4 = res.harmonic("Fz", 4)
-    c0, _ = res.harmonic("Fz", 0)
-    amp = np.hypot(c4, s4)
-    last = slice(-N, None)
-    print(f"open loop at {args.speed:g} kt ({op.speed_m_s:.2f} m/s), {args.duration:g} s, "
-          f"trim theta_0 = {_deg(tr.theta_0):.3f} deg, "
-          f"alpha_shaft = {_deg(tr.alpha_shaft):.3f} deg")
-    print(f"  mean Fz       {np.nanmean(c0[last]):10.1f} N  (weight {model.params.weight_N:.1f} N)")
-    print(f"  4/rev Fz_4c   {np.nanmean(c4[last]):10.2f} N")
-    print(f"  4/rev Fz_4s   {np.nanmean(s4[last]):10.2f} N")
-    print(f"  4/rev |Fz_4|  {np.nanmean(amp[last]):10.2f} N  "
-          f"({100 * np.nanmean(amp[last]) / np.nanmean(c0[last]):.3f} % of the mean)")
+
+def cmd_run(args) -> int:
+    from cosim.master import run_closed_loop
+
+    rotor, ctrl = ensure_pipeline(args.steps_per_rev)
+    mode = ("open loop" if args.no_control
+            else f"closed loop, H-infinity engaged at {args.engage:g} s")
+    print(f"co-simulation at {args.speed:g} kt for {args.duration:g} s ({mode})")
+    t0 = time.perf_counter()
+
+    def bar(k, n):
+        done = int(30 * k / n)
+        print(f"\r  [{'#' * done}{'.' * (30 - done)}] {100 * k / n:3.0f} %", end="", flush=True)
+
+    run = run_closed_loop(rotor, ctrl, args.speed, args.duration, args.engage,
+                          enabled=not args.no_control,
+                          progress=bar if sys.stdout.isatty() else None)
+    wall = time.perf_counter() - t0
+    print()
+    t_pre = min(args.engage, args.duration)
+    base = run.window_mean(max(0.0, t_pre - 1.0), t_pre)
+    last = run.window_mean(args.duration - 1.0, args.duration)
+    print(f"  baseline 4/rev |Fz_4|     {base:9.2f} N  (mean over the second before {t_pre:g} s)")
+    print(f"  final 4/rev |Fz_4|        {last:9.2f} N  (mean over the last second)")
+    if not args.no_control and args.duration > args.engage:
+        print(f"  reduction                 {100 * (1 - last / base):9.1f} %")
+        eta = max(abs(run.eta_4c).max(), abs(run.eta_4s).max())
+        print(f"  max flap command          {math.degrees(eta):9.4f} deg")
+    print(f"  ({wall:.1f} s wall, {args.duration / wall:.0f}x real time incl. loading)")
     fig_dir = Path(args.figures)
     fig_dir.mkdir(parents=True, exist_ok=True)
-    path = fig_dir / f"openloop_{args.speed:g}kt.png"
-    _plot_open_loop(res, c4, s4, path, args.speed)
-    print(f"wrote {path}")
+    paths = _plot_run(run, fig_dir, args.speed)
+    print(f"wrote {', '.join(str(p) for p in paths)}")
     return 0
 
 
-def _plot_open_loop(res, c4, s4, path: Path, speed_kt: float) -> None:
+def _plot_run(run, fig_dir: Path, speed_kt: float) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    ax[0].plot(res.time, res.load("Fz") / 1e3, lw=0.8)
-    ax[0].set_ylabel("Fz [kN]")
-    ax[0].set_title(f"Open-loop trimmed rotor, {speed_kt:g} kt")
-    ax[0].grid(alpha=0.3)
-    ax[1].plot(res.time, c4, label="Fz_4c")
-    ax[1].plot(res.time, s4, label="Fz_4s")
-    ax[1].set_ylabel("4/rev Fz [N]")
+    fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    ax[0].plot(run.time, run.rotor["Fz_4c"], label="Fz_4c")
+    ax[0].plot(run.time, run.rotor["Fz_4s"], label="Fz_4s")
+    ax[0].plot(run.time, run.amplitude(), "k", lw=0.8, label="|Fz_4|")
+    ax[0].set_ylabel("4/rev Fz [N]")
+    ax[1].plot(run.time, np.degrees(run.eta_4c), label="eta_4c")
+    ax[1].plot(run.time, np.degrees(run.eta_4s), label="eta_4s")
+    ax[1].set_ylabel("flap command [deg]")
     ax[1].set_xlabel("time [s]")
-    ax[1].legend()
-    ax[1].grid(alpha=0.3)
+    for a in ax:
+        a.axvline(run.engage_time, color="grey", lw=0.6)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    ax[0].set_title(f"Closed loop at {speed_kt:g} kt: 4/rev vertical force and flap harmonics")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    p1 = fig_dir / f"run_{speed_kt:g}kt_harmonics.png"
+    fig.savefig(p1, dpi=110)
     plt.close(fig)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(run.time, run.rotor["Fz"] / 1e3, lw=0.6)
+    ax.axvline(run.engage_time, color="grey", lw=0.6)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("Fz [kN]")
+    ax.set_title(f"Fz(t) at {speed_kt:g} kt (controller engaged at {run.engage_time:g} s)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    p2 = fig_dir / f"run_{speed_kt:g}kt_Fz.png"
+    fig.savefig(p2, dpi=110)
+    plt.close(fig)
+    return [p1, p2]
 
 
 # ---------------------------------------------------------------------------- analyze
@@ -277,14 +337,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(BUILD / "trim.json"))
     p.set_defaults(func=cmd_trim)
 
-    p = sub.add_parser("run", help="simulate the trimmed rotor (main job)")
+    p = sub.add_parser("run", help="rotor FMU + H-infinity controller FMU co-simulation "
+                       "(main job; builds what is missing in build/)")
     p.add_argument("--speed", type=float, default=100.0, metavar="KT",
                    help="airspeed in knots (default %(default)s)")
-    p.add_argument("--duration", type=float, default=3.0, metavar="S",
+    p.add_argument("--duration", type=float, default=20.0, metavar="S",
                    help="simulated seconds (default %(default)s)")
-    p.add_argument("--no-control", action="store_true", help="open loop")
-    p.add_argument("--trim", default=str(BUILD / "trim.json"),
-                   help="trim table to start from (trimmed on the fly when missing)")
+    p.add_argument("--engage", type=float, default=7.0, metavar="S",
+                   help="controller engagement time (default %(default)s)")
+    p.add_argument("--no-control", action="store_true", help="open loop (controller disabled)")
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_run)
 

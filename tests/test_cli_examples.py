@@ -6,6 +6,7 @@ import runpy
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cosim.cli import main
@@ -27,14 +28,22 @@ def test_obc_trim_writes_table(tmp_path, capsys):
     assert "60" in capsys.readouterr().out
 
 
-def test_obc_run_open_loop(tmp_path, capsys):
-    trim_path = tmp_path / "trim.json"
-    assert main(["trim", "--speeds", "100", "--out", str(trim_path)]) == 0
-    assert main(["run", "--no-control", "--duration", "1", "--trim", str(trim_path),
-                 "--figures", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert "4/rev |Fz_4|" in out
-    assert (tmp_path / "openloop_100kt.png").stat().st_size > 10_000
+def test_closed_loop_master_reduces_vibration(rotor_fmu, controller_fmu, tmp_path):
+    """Short end-to-end run: trimmed rotor FMU + controller FMU, engagement at 0.5 s."""
+    from cosim.cli import _plot_run
+    from cosim.master import run_closed_loop
+
+    run = run_closed_loop(rotor_fmu, controller_fmu, 100.0, 4.0, engage_time=0.5)
+    assert np.all(run.eta_4c[run.time <= 0.5] == 0.0)
+    base = run.window_mean(0.0, 0.5)
+    assert run.window_mean(3.5, 4.0) < 0.95 * base  # reduction > 0 after engagement
+    # time is kept on the grid t_k = k h
+    assert run.time[-1] == pytest.approx(len(run.time[1:]) * run.step, rel=1e-15)
+    open_loop = run_closed_loop(rotor_fmu, controller_fmu, 100.0, 1.0, enabled=False)
+    assert np.all(open_loop.eta_4c == 0.0)
+    assert open_loop.window_mean(0.5, 1.0) == pytest.approx(base, rel=1e-9)
+    paths = _plot_run(run, tmp_path, 100.0)
+    assert all(p.stat().st_size > 10_000 for p in paths)
 
 
 def test_trim_error_is_reported(tmp_path, capsys):
