@@ -233,10 +233,10 @@ class EC145Rotor(Fmi2Slave):
 
     # ---------------------------------------------------------------- helpers
     def _getter(self, name):
-        return lambda: getattr(self, name)
+        return fmi.getter(self, name)
 
     def _store(self, name):
-        return lambda v: setattr(self, name, v)
+        return fmi.store(self, name)
 
     def _default_trim(self):
         tab = self._trim_table
@@ -248,14 +248,12 @@ class EC145Rotor(Fmi2Slave):
                 "lambda_i": 0.011, "x0": None, "speed_kt": DEFAULT_SPEED_KT}
 
     # ---------------------------------------------------------------- FMI entry points
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        return fmi.guarded(self, "setup_experiment", self._setup, start_time)
+    setup_experiment = fmi.setup_experiment
+    exit_initialization_mode = fmi.exit_initialization_mode
+    do_step = fmi.do_step
 
     def _setup(self, start_time):
         self._t_start = float(start_time)
-
-    def exit_initialization_mode(self):
-        return fmi.guarded(self, "exit_initialization_mode", self._initialize)
 
     def _initialize(self):
         if self.bad_inputs:
@@ -378,9 +376,6 @@ class EC145Rotor(Fmi2Slave):
         X = np.empty((2, _kernel.N_STATE))
         _kernel.rk4_run(float(t), xs, u, op.as_array(), model.K, float(h), 1, L, X)
         return xs, L[1]
-
-    def do_step(self, current_time, step_size):
-        return fmi.guarded(self, "do_step", self._do_step, current_time, step_size)
 
     def _do_step(self, current_time, step_size):
         started = fmi.begin_step(self, current_time, step_size)

@@ -152,6 +152,33 @@ def begin_step(slave, current_time, step_size):
     return t, h
 
 
+# Entry points shared by the slaves (assigned as class attributes: pythonfmu's C layer finds the
+# slave class by the literal "class X(Fmi2Slave):", so a mixin base is not possible).
+def setup_experiment(slave, start_time, stop_time=None, tolerance=None):
+    """fmi2SetupExperiment, guarded; the slave's ``_setup(start_time)`` does the work."""
+    return guarded(slave, "setup_experiment", slave._setup, start_time)
+
+
+def exit_initialization_mode(slave):
+    """fmi2ExitInitializationMode, guarded; the slave's ``_initialize()`` does the work."""
+    return guarded(slave, "exit_initialization_mode", slave._initialize)
+
+
+def do_step(slave, current_time, step_size):
+    """fmi2DoStep, guarded; the slave's ``_do_step(t, h)`` does the work."""
+    return guarded(slave, "do_step", slave._do_step, current_time, step_size)
+
+
+def getter(slave, name):
+    """Getter of attribute ``name``."""
+    return lambda: getattr(slave, name)
+
+
+def store(slave, name):
+    """Setter of attribute ``name`` (for :func:`finite_setter`)."""
+    return lambda v: setattr(slave, name, v)
+
+
 def guarded(slave, what: str, func, *args):
     """Run ``func``; on an exception log it with traceback as fmi2Error and return False."""
     try:
@@ -164,4 +191,5 @@ def guarded(slave, what: str, func, *args):
 
 
 __all__ = ["Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability", "UNITS", "add_boolean",
-           "add_integer", "add_real", "begin_step", "finite_setter", "fmi_unit", "guarded"]
+           "add_integer", "add_real", "begin_step", "do_step", "exit_initialization_mode",
+           "finite_setter", "fmi_unit", "getter", "guarded", "setup_experiment", "store"]

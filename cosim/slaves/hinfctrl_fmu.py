@@ -115,20 +115,18 @@ class HinfController(Fmi2Slave):
         self._Ad = self._Bd = None
 
     def _getter(self, name):
-        return lambda: getattr(self, name)
+        return fmi.getter(self, name)
 
     def _store(self, name):
-        return lambda v: setattr(self, name, v)
+        return fmi.store(self, name)
 
     # ---------------------------------------------------------------- FMI entry points
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        return fmi.guarded(self, "setup_experiment", self._setup, start_time)
+    setup_experiment = fmi.setup_experiment
+    exit_initialization_mode = fmi.exit_initialization_mode
+    do_step = fmi.do_step
 
     def _setup(self, start_time):
         self._t_now = float(start_time)
-
-    def exit_initialization_mode(self):
-        return fmi.guarded(self, "exit_initialization_mode", self._initialize)
 
     def _initialize(self):
         if self.bad_inputs:
@@ -149,9 +147,6 @@ class HinfController(Fmi2Slave):
         self.eta_4c = self.eta_4s = 0.0
         self.engaged = False
         self.saturated = False
-
-    def do_step(self, current_time, step_size):
-        return fmi.guarded(self, "do_step", self._do_step, current_time, step_size)
 
     def _do_step(self, current_time, step_size):
         started = fmi.begin_step(self, current_time, step_size)
