@@ -7,7 +7,6 @@ variable names to value references and always frees the instance (context manage
 from __future__ import annotations
 
 import shutil
-import tempfile
 from ctypes import byref
 from pathlib import Path
 
@@ -156,8 +155,3 @@ class Slave:
     def __exit__(self, *exc):
         self.close()
         return False
-
-
-def temporary_dir(prefix: str = "obc_") -> Path:
-    """A fresh temporary folder."""
-    return Path(tempfile.mkdtemp(prefix=prefix))

@@ -7,7 +7,7 @@ import pytest
 
 from fmu_rotor import kernel
 from fmu_rotor.analysis import blade_modes, flap_steps, table1_frequency_estimates
-from fmu_rotor.harmonics import SlidingWindow, sliding_harmonics, window_harmonics
+from fmu_rotor.harmonics import sliding_harmonics, window_harmonics
 from fmu_rotor.model import RotorModel
 from fmu_rotor.params import RotorParams
 from fmu_rotor.trim import periodic_orbit, trim
@@ -79,17 +79,15 @@ def test_window_harmonics_exact_for_periodic_signal():
     c4, s4 = window_harmonics(f, psi, 4)
     assert c0 == pytest.approx(5.0, abs=1e-13)
     assert c4 == pytest.approx(0.5, abs=1e-13) and s4 == pytest.approx(-3.0, abs=1e-13)
-    # the sliding version and the ring buffer agree with it once a revolution is in
+    # the sliding version agrees with it once a revolution is in
     L = 3 * N
     psi_l = 2 * math.pi * np.arange(L) / N
     f_l = 5 + 0.5 * np.cos(4 * psi_l) - 3 * np.sin(4 * psi_l)
     sc, ss = sliding_harmonics(f_l, psi_l, 4, N)
     assert np.isnan(sc[N - 2]) and np.allclose(sc[N - 1:], 0.5) and np.allclose(ss[N - 1:], -3)
-    w = SlidingWindow(N, 1)
-    for v, p in zip(f_l, psi_l):
-        w.push([v], p)
-    c, s = w.harmonics(4)
-    assert c[0] == pytest.approx(0.5, abs=1e-12) and s[0] == pytest.approx(-3.0, abs=1e-12)
+    # the ripple filter leaves periodic signals unchanged
+    sc8, ss8 = sliding_harmonics(f_l, psi_l, 4, N, smoothing=8)
+    assert np.isnan(sc8[N + 5]) and np.allclose(sc8[N + 6:], 0.5) and np.allclose(ss8[N + 6:], -3)
 
 
 def test_trim_all_speeds(trims, model):
