@@ -136,9 +136,16 @@ def cmd_run(args) -> int:
         done = int(30 * k / n)
         print(f"\r  [{'#' * done}{'.' * (30 - done)}] {100 * k / n:3.0f} %", end="", flush=True)
 
-    run = run_closed_loop(rotor, ctrl, args.speed, args.duration, args.engage,
-                          enabled=not args.no_control,
-                          progress=bar if sys.stdout.isatty() else None)
+    from cosim.master import CoSimError
+
+    log_path = BUILD / "runs" / f"{args.speed:g}kt{'_open' if args.no_control else ''}.csv"
+    try:
+        run = run_closed_loop(rotor, ctrl, args.speed, args.duration, args.engage,
+                              enabled=not args.no_control, log_path=log_path,
+                              progress=bar if sys.stdout.isatty() else None)
+    except CoSimError as exc:
+        print(f"\nerror: {exc}", file=sys.stderr)
+        return 2
     wall = time.perf_counter() - t0
     print()
     t_pre = min(args.engage, args.duration)
@@ -154,7 +161,7 @@ def cmd_run(args) -> int:
     fig_dir = Path(args.figures)
     fig_dir.mkdir(parents=True, exist_ok=True)
     paths = _plot_run(run, fig_dir, args.speed)
-    print(f"wrote {', '.join(str(p) for p in paths)}")
+    print(f"wrote {log_path} (+ .json) and {', '.join(str(p) for p in paths)}")
     return 0
 
 

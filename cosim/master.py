@@ -3,24 +3,43 @@
 Rotor ``Fz_4c``/``Fz_4s`` -> controller inputs; controller ``eta_4c``/``eta_4s`` -> rotor flap
 inputs; both stepped at one fixed communication step, time kept as t_k = t0 + k h (no drift),
 the controller engaging at its ``engage_time``.  Both FMUs are always terminated and freed.
+Every signal is logged to a CSV (written as the run goes, so a failed run keeps what it had)
+with a JSON sidecar of the run's metadata.
 """
 
 from __future__ import annotations
 
+import csv
+import json
 import math
-from dataclasses import dataclass
+import subprocess
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from cosim.fmi_host import Slave
+from cosim.fmi_host import FMICallException, Slave
 from fmu_rotor.trim import KNOT
 
-LOGGED = ("Fz", "Fz_0", "Fz_4c", "Fz_4s", "psi", "beta_1", "zeta_1", "theta_1", "eta_1")
+#: master communication step in rotor integration steps: 1/16 revolution (9.78 ms), 4 samples
+#: per 4/rev period in the logged Fz(t)
+DEFAULT_SUBSTEPS = 4
+CONTROLLER_OUTPUTS = ("eta_4c", "eta_4s", "saturated", "engaged")
+
+
+class CoSimError(RuntimeError):
+    """A co-simulation step failed; says which FMU, at what time, and what it logged."""
+
+    def __init__(self, fmu: str, t: float, message: str, log_path: Path | None):
+        self.fmu, self.time, self.log_path = fmu, t, log_path
+        where = f"; the log up to that point is in {log_path}" if log_path else ""
+        super().__init__(f"{fmu} FMU failed at t = {t:.6f} s: {message}{where}")
 
 
 @dataclass
 class Run:
-    """Logged closed-loop signals (columns as the FMU variables) at every communication point."""
+    """Logged signals at every communication point (columns named as the FMU variables)."""
 
     time: np.ndarray
     rotor: dict
@@ -28,8 +47,10 @@ class Run:
     eta_4s: np.ndarray
     step: float
     engage_time: float
+    meta: dict = field(default_factory=dict)
 
     def amplitude(self) -> np.ndarray:
+        """|Fz_4| = sqrt(Fz_4c^2 + Fz_4s^2) from the rotor FMU's harmonic outputs."""
         return np.hypot(self.rotor["Fz_4c"], self.rotor["Fz_4s"])
 
     def window_mean(self, t0: float, t1: float) -> float:
@@ -38,36 +59,130 @@ class Run:
         return float(self.amplitude()[sel].mean())
 
 
+def _git_version() -> str:
+    try:
+        return subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True,
+                              text=True, cwd=Path(__file__).parent, timeout=5).stdout.strip() \
+            or "unknown"
+    except Exception:  # noqa: BLE001 - no git, no repository: metadata only
+        return "unknown"
+
+
+def rotor_logged_names(slave: Slave) -> list[str]:
+    """All outputs of the rotor FMU plus its flap inputs (Real variables only)."""
+    names = [v.name for v in slave.md.modelVariables
+             if v.causality == "output" and v.type == "Real"]
+    return names + ["eta_4c", "eta_4s", "theta_0", "theta_1c", "theta_1s"]
+
+
 def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration: float = 20.0,
-                    engage_time: float = 7.0, enabled: bool = True, substeps: int = 8,
-                    progress=None) -> Run:
-    """Run the loop; ``substeps`` rotor integration steps per communication step."""
+                    engage_time: float = 7.0, enabled: bool = True,
+                    substeps: int = DEFAULT_SUBSTEPS, log_path: Path | None = None,
+                    log_every: int = 1, progress=None) -> Run:
+    """Run the loop; ``substeps`` rotor integration steps per communication step.
+
+    With ``log_path`` (a .csv) the signals are written as the run goes and a sidecar
+    ``.json`` holds the metadata (GUIDs, step, speed, trim, git version, status).
+
+    Raises
+    ------
+    CoSimError
+        When an FMU refuses a step; the partial log is kept.
+    """
+    log_path = None if log_path is None else Path(log_path)
     with Slave(rotor_fmu, "rotor") as rotor, Slave(controller_fmu, "controller") as ctrl:
         rotor.initialize(airspeed=speed_kt * KNOT)
         ctrl.initialize(engage_time=engage_time, enabled=enabled)
         h = substeps * rotor.get("integrator_step")
         n = int(math.floor(duration / h + 1e-9))
+        names = rotor_logged_names(rotor)
+        meta = {"speed_kt": speed_kt, "duration_s": n * h, "communication_step_s": h,
+                "substeps": substeps, "engage_time_s": engage_time, "control_enabled": enabled,
+                "rotor_fmu": str(rotor_fmu), "rotor_guid": rotor.md.guid,
+                "controller_fmu": str(controller_fmu), "controller_guid": ctrl.md.guid,
+                "trim": {k: rotor.get(k) for k in ("theta_0", "theta_1c", "theta_1s",
+                                                    "alpha_shaft", "lambda_i")},
+                "controller_gamma": ctrl.get("gamma"), "git_version": _git_version(),
+                "started": _time.strftime("%Y-%m-%dT%H:%M:%S%z"), "status": "running"}
         time = h * np.arange(n + 1)
-        log = {k: np.empty(n + 1) for k in LOGGED}
-        e4c = np.zeros(n + 1)
-        e4s = np.zeros(n + 1)
+        nr = len(names)
+        data = np.full((n + 1, 1 + nr + len(CONTROLLER_OUTPUTS)), np.nan)
+        data[:, 0] = time
+        rotor_vr = [rotor.vr(v) for v in names]
+        ctrl_real_vr = [ctrl.vr("eta_4c"), ctrl.vr("eta_4s")]
+        ctrl_bool_vr = [ctrl.vr("saturated"), ctrl.vr("engaged")]
+        fh = None
+        written = 0
+        if log_path is not None:
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            fh = log_path.open("w")
+            fh.write(",".join(["time"] + names + ["controller." + c for c in CONTROLLER_OUTPUTS])
+                     + "\n")
+            _write_meta(log_path, meta)
 
-        def record(k):
-            for name, v in zip(LOGGED, rotor.get_reals(LOGGED)):
-                log[name][k] = v
+        ctrl_in_vr = [ctrl.vr("Fz_4c"), ctrl.vr("Fz_4s")]
+        rotor_in_vr = [rotor.vr("eta_4c"), rotor.vr("eta_4s")]
 
-        record(0)
+        def record(k, eta=None):
+            data[k, 1:1 + nr] = rotor.fmu.getReal(rotor_vr)
+            data[k, 1 + nr:3 + nr] = ctrl.fmu.getReal(ctrl_real_vr) if eta is None else eta
+            data[k, 3 + nr:] = ctrl.fmu.getBoolean(ctrl_bool_vr)
+
+        def flush(upto):
+            nonlocal written
+            if fh is not None and upto > written:
+                rows = data[written:upto:log_every] if log_every == 1 else \
+                    data[[i for i in range(written, upto) if i % log_every == 0]]
+                np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
+                written = upto
+
         every = max(1, n // 20)
-        for k in range(n):
-            t = time[k]
-            fz = rotor.get_reals(["Fz_4c", "Fz_4s"])
-            ctrl.set_reals(["Fz_4c", "Fz_4s"], fz)
-            ctrl.step(t, h)
-            u = ctrl.get_reals(["eta_4c", "eta_4s"])
-            e4c[k + 1], e4s[k + 1] = u
-            rotor.set_reals(["eta_4c", "eta_4s"], u)
-            rotor.step(t, h)
-            record(k + 1)
-            if progress is not None and (k + 1) % every == 0:
-                progress(k + 1, n)
-    return Run(time, log, e4c, e4s, h, engage_time)
+        try:
+            record(0)
+            i_fz = (1 + names.index("Fz_4c"), 1 + names.index("Fz_4s"))
+            for k in range(n):
+                t = time[k]
+                ctrl.fmu.setReal(ctrl_in_vr, [data[k, i_fz[0]], data[k, i_fz[1]]])
+                _step(ctrl, "controller", t, h, log_path)
+                eta = ctrl.fmu.getReal(ctrl_real_vr)
+                rotor.fmu.setReal(rotor_in_vr, eta)
+                _step(rotor, "rotor", t, h, log_path)
+                record(k + 1, eta)
+                if (k + 1) % every == 0:
+                    flush(k + 2)
+                    if progress is not None:
+                        progress(k + 1, n)
+            meta["status"] = "completed"
+        except CoSimError as exc:
+            meta["status"] = f"failed: {exc}"
+            meta["failed_at_s"] = exc.time
+            data = data[:int(round(exc.time / h)) + 1]
+            raise
+        finally:
+            if fh is not None:
+                flush(data.shape[0])
+                fh.close()
+                meta["finished"] = _time.strftime("%Y-%m-%dT%H:%M:%S%z")
+                _write_meta(log_path, meta)
+    log = {name: data[:, 1 + i] for i, name in enumerate(names)}
+    return Run(time, log, data[:, 1 + nr], data[:, 2 + nr], h, engage_time, meta)
+
+
+def _step(slave: Slave, label: str, t: float, h: float, log_path):
+    try:
+        slave.step(t, h)
+    except FMICallException as exc:
+        said = slave.messages_at_least("warning")
+        msg = said[-1] if said else str(exc)
+        raise CoSimError(label, t, f"{exc}; it logged: {msg}", log_path) from exc
+
+
+def _write_meta(log_path: Path, meta: dict) -> None:
+    log_path.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")
+
+
+def read_log(path) -> tuple[list[str], np.ndarray]:
+    """Column names and data of a run CSV."""
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])

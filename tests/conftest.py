@@ -4,6 +4,10 @@ import json
 
 import pytest
 
+# Import the host's pythonfmu before any FMU runs: every pythonfmu FMU bundles a package named
+# pythonfmu, and the first one imported wins in sys.modules for the whole process.
+import pythonfmu  # noqa: F401
+
 from cosim.fmu_build import build_fmus
 from fmu_rotor.model import RotorModel
 from fmu_rotor.trim import TRIM_SPEEDS_KT, trim_all

@@ -60,3 +60,52 @@ def test_flap_step_example(tmp_path):
         sys.path.pop(0)
     assert 4000 < amp < 6000
     assert (tmp_path / "step.png").exists()
+
+
+def test_failing_controller_keeps_partial_log(rotor_fmu, tmp_path):
+    """A controller FMU that errors mid-run: clear message naming it and the time, and the
+    CSV log (and its JSON sidecar) up to the failure stay readable."""
+    import json
+
+    from pythonfmu import FmuBuilder
+
+    from cosim.master import CoSimError, read_log, run_closed_loop
+
+    script = tmp_path / "obc_test_failing_ctrl_fmu.py"
+    script.write_text(
+        "from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Real, Boolean\n"
+        "class ObcFailingController(Fmi2Slave):\n"
+        "    def __init__(self, **kwargs):\n"
+        "        super().__init__(**kwargs)\n"
+        "        self.Fz_4c = self.Fz_4s = self.eta_4c = self.eta_4s = 0.0\n"
+        "        self.engage_time = 0.0\n"
+        "        self.gamma = 0.0\n"
+        "        self.enabled = True\n"
+        "        self.saturated = self.engaged = False\n"
+        "        for n in ('Fz_4c', 'Fz_4s'):\n"
+        "            self.register_variable(Real(n, causality=Fmi2Causality.input))\n"
+        "        self.register_variable(Real('engage_time', causality=Fmi2Causality.parameter,"
+        " variability=Fmi2Variability.fixed))\n"
+        "        self.register_variable(Boolean('enabled', causality=Fmi2Causality.parameter,"
+        " variability=Fmi2Variability.fixed))\n"
+        "        self.register_variable(Real('gamma', causality=Fmi2Causality.parameter,"
+        " variability=Fmi2Variability.fixed))\n"
+        "        for n in ('eta_4c', 'eta_4s'):\n"
+        "            self.register_variable(Real(n, causality=Fmi2Causality.output))\n"
+        "        for n in ('saturated', 'engaged'):\n"
+        "            self.register_variable(Boolean(n, causality=Fmi2Causality.output))\n"
+        "    def do_step(self, t, h):\n"
+        "        if t >= 0.3:\n"
+        "            self.log('simulated actuator fault')\n"
+        "            return False\n"
+        "        return True\n")
+    bad = FmuBuilder.build_FMU(script, dest=tmp_path)
+    log = tmp_path / "runs" / "100kt.csv"
+    with pytest.raises(CoSimError, match=r"controller FMU failed at t = 0\.3") as err:
+        run_closed_loop(rotor_fmu, bad, 100.0, 2.0, log_path=log)
+    assert str(log) in str(err.value)
+    names, data = read_log(log)
+    assert names[0] == "time" and "Fz" in names and "beta_1" in names
+    assert 0.25 < data[-1, 0] <= 0.31 and np.all(np.isfinite(data[:, names.index("Fz")]))
+    meta = json.loads(log.with_suffix(".json").read_text())
+    assert meta["status"].startswith("failed") and meta["rotor_guid"]

@@ -206,6 +206,8 @@ class EC145Rotor(Fmi2Slave):
         self._pub_x_dst = np.array([oi[f"{n}_{i + 1}"] for i in range(4)
                                     for n in ("beta", "zeta", "theta")])
         self._pub_x_src = np.array([6 * i + j for i in range(4) for j in range(3)])
+        # fast path of get_real for outputs: value reference -> index into _y
+        self._vr_to_y = {}
         self._pub_c_dst = np.array([oi[c] for c, _ in _HARM_NAMES])
         self._pub_s_dst = np.array([oi[s] for _, s in _HARM_NAMES])
         mean_dst = np.array([oi["Fz_0"]] + [-1] * (len(HARM_CHANNELS) - 1))
@@ -230,6 +232,19 @@ class EC145Rotor(Fmi2Slave):
         self._win = None
         self._model = None
         self._op = None
+
+    def get_real(self, vrs):
+        """fmi2GetReal; outputs come straight from the output vector."""
+        if not self._vr_to_y:
+            self._vr_to_y = {v.value_reference: self._out_index[v.name]
+                             for v in self.vars.values() if v.name in self._out_index}
+        y = self._y
+        m = self._vr_to_y
+        out = []
+        for vr in vrs:
+            i = m.get(vr)
+            out.append(float(y[i]) if i is not None else super().get_real([vr])[0])
+        return out
 
     # ---------------------------------------------------------------- helpers
     def _getter(self, name):
