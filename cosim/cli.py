@@ -322,6 +322,40 @@ def cmd_design(args) -> int:
     return 0
 
 
+def cmd_campaign(args) -> int:
+    from cosim.campaign import campaign
+
+    rotor, ctrl = ensure_pipeline(args.steps_per_rev)
+    where = args.scheduler or "a local Dask cluster (2 worker processes)"
+    print(f"campaign: {', '.join(f'{v:g}' for v in args.speeds)} kt, {args.duration:g} s each, "
+          f"engagement at {args.engage:g} s, on {where}")
+    t0 = time.perf_counter()
+    rows = campaign(rotor, ctrl, args.speeds, args.duration, args.engage,
+                    log_dir=BUILD / "runs", scheduler=args.scheduler)
+    wall = time.perf_counter() - t0
+    doc = {"description": "Closed-loop nonlinear co-simulation (rotor FMU + H-infinity controller "
+                          "FMU). 4/rev amplitudes are means over the last whole revolutions "
+                          "within 1 s before engagement (baseline) and at the end of the run.",
+           "duration_s": args.duration, "engage_time_s": args.engage, "wall_s": wall,
+           "conditions": rows}
+    _write_json(Path(args.out), doc)
+    print(f"{'V [kt]':>7} {'baseline':>10} {'closed':>10} {'reduction':>9} {'max eta':>9} "
+          f"{'mean Fz':>9} {'d beta':>9} {'d zeta':>9} {'d theta':>9}")
+    print(f"{'':>7} {'[N]':>10} {'[N]':>10} {'[%]':>9} {'[deg]':>9} {'[%]':>9} {'[deg]':>9} "
+          f"{'[deg]':>9} {'[deg]':>9}")
+    for r in rows:
+        red = "n/a" if r["reduction_percent"] is None else f"{r['reduction_percent']:.1f}"
+        print(f"{r['speed_kt']:7.0f} {r['baseline_Fz4_N']:10.3f} {r['closed_loop_Fz4_N']:10.3f} "
+              f"{red:>9} {r['max_eta_deg']:9.4f} {r['mean_Fz_change_percent']:9.1e} "
+              f"{r['mean_beta_1_change_deg']:9.1e} {r['mean_zeta_1_change_deg']:9.1e} "
+              f"{r['mean_theta_1_change_deg']:9.1e}")
+    reds = [r["reduction_percent"] for r in rows if r["reduction_percent"] is not None]
+    if reds:
+        print(f"mean reduction {sum(reds) / len(reds):.1f} % (paper: about 60 %)")
+    print(f"wrote {args.out} and logs in {BUILD / 'runs'} ({wall:.1f} s)")
+    return 0
+
+
 def _default_speeds():
     from fmu_rotor.trim import TRIM_SPEEDS_KT
 
@@ -381,6 +415,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(BUILD / "controller.json"))
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("campaign", help="closed loop at all six speeds on Dask -> "
+                       "build/campaign.json")
+    p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S")
+    p.add_argument("--engage", type=float, default=7.0, metavar="S")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of an existing Dask scheduler (default: a LocalCluster)")
+    p.add_argument("--out", default=str(BUILD / "campaign.json"))
+    p.set_defaults(func=cmd_campaign)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")

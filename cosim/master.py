@@ -97,6 +97,7 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
         n = int(math.floor(duration / h + 1e-9))
         names = rotor_logged_names(rotor)
         meta = {"speed_kt": speed_kt, "duration_s": n * h, "communication_step_s": h,
+                "omega_rad_s": rotor.get("rotor.omega_rad_s"),
                 "substeps": substeps, "engage_time_s": engage_time, "control_enabled": enabled,
                 "rotor_fmu": str(rotor_fmu), "rotor_guid": rotor.md.guid,
                 "controller_fmu": str(controller_fmu), "controller_guid": ctrl.md.guid,

@@ -1,0 +1,42 @@
+"""Campaign on Dask: summary figures, and agreement with an independent analysis of the logs."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+
+from cosim.campaign import campaign  # noqa: E402
+from cosim.master import read_log  # noqa: E402
+from fmu_rotor.harmonics import window_harmonics  # noqa: E402
+
+
+def test_campaign_on_local_dask_cluster(rotor_fmu, controller_fmu, tmp_path):
+    rows = campaign(rotor_fmu, controller_fmu, (60.0, 100.0), duration=4.0, engage_time=1.5,
+                    log_dir=tmp_path, progress=None)
+    assert [r["speed_kt"] for r in rows] == [60.0, 100.0]
+    for r in rows:
+        assert r["closed_loop_Fz4_N"] < r["baseline_Fz4_N"]
+        assert 0 < r["reduction_percent"] < 100
+        assert abs(r["mean_Fz_change_percent"]) < 0.01  # the trim is not disturbed
+        names, data = read_log(r["log"])
+        t, fz = data[:, 0], data[:, names.index("Fz")]
+        psi = data[:, names.index("psi")]
+        rev = 2 * math.pi / (psi[1] / t[1])  # revolution from the logged azimuth rate
+        per_rev = int(round(rev / t[1]))
+        # independent analysis of Fz(t) over the last whole revolution before engagement:
+        # 16 samples/rev alias the 12/rev and 20/rev content (about 1 N and 0.26 N at 100 kt)
+        # onto 4/rev, hence 3 %
+        k1 = int(round(1.5 / t[1]))
+        c, s = window_harmonics(fz[k1 - per_rev + 1:k1 + 1], psi[k1 - per_rev + 1:k1 + 1], 4)
+        assert math.hypot(c, s) == pytest.approx(r["baseline_Fz4_N"], rel=0.03)
+        # the closed-loop figure is the mean over the last whole revolutions within 1 s:
+        # average the per-revolution amplitudes over the same revolutions
+        k = int(1.0 / rev)
+        amps = []
+        for j in range(k):
+            sl = slice(len(fz) - (j + 1) * per_rev, len(fz) - j * per_rev)
+            amps.append(math.hypot(*window_harmonics(fz[sl], psi[sl], 4)))
+        assert np.mean(amps) == pytest.approx(r["closed_loop_Fz4_N"], rel=0.03)
+    assert np.isfinite(rows[1]["max_eta_deg"]) and rows[1]["max_eta_deg"] > 0
