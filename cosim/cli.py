@@ -356,6 +356,17 @@ def cmd_campaign(args) -> int:
     return 0
 
 
+def cmd_export_ssp(args) -> int:
+    from cosim.ssp import export_ssp
+
+    rotor, ctrl = ensure_pipeline(args.steps_per_rev)
+    out = export_ssp(rotor, ctrl, args.out, speed_kt=args.speed, engage_time=args.engage,
+                     stop_time=args.duration)
+    print(f"wrote {out}: rotor + controller FMUs, 4 connections, parameter set 'initialValues' "
+          f"(rotor.airspeed = {args.speed:g} kt, controller.engage_time = {args.engage:g} s)")
+    return 0
+
+
 def _default_speeds():
     from fmu_rotor.trim import TRIM_SPEEDS_KT
 
@@ -425,6 +436,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="address of an existing Dask scheduler (default: a LocalCluster)")
     p.add_argument("--out", default=str(BUILD / "campaign.json"))
     p.set_defaults(func=cmd_campaign)
+
+    p = sub.add_parser("export-ssp", help="the closed loop as an SSP package -> build/obc_loop.ssp")
+    p.add_argument("--speed", type=float, default=100.0, metavar="KT")
+    p.add_argument("--engage", type=float, default=7.0, metavar="S")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S")
+    p.add_argument("--out", default=str(BUILD / "obc_loop.ssp"))
+    p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
