@@ -142,6 +142,7 @@ def cmd_run(args) -> int:
     try:
         run = run_closed_loop(rotor, ctrl, args.speed, args.duration, args.engage,
                               enabled=not args.no_control, log_path=log_path,
+                              log_every=args.log_every,
                               progress=bar if sys.stdout.isatty() else None)
     except CoSimError as exc:
         print(f"\nerror: {exc}", file=sys.stderr)
@@ -398,6 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engage", type=float, default=7.0, metavar="S",
                    help="controller engagement time (default %(default)s)")
     p.add_argument("--no-control", action="store_true", help="open loop (controller disabled)")
+    p.add_argument("--log-every", type=int, default=1, metavar="N",
+                   help="log every N-th communication point (1/16 revolution each; default 1)")
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_run)
 

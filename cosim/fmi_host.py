@@ -30,6 +30,37 @@ STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 __all__ = ["FMICallException", "Slave", "STATUS"]
 
 
+class RealPort:
+    """A fixed list of Real variables of one FMU with preallocated ctypes buffers.
+
+    ``get()`` returns a numpy array (a view of the buffer: copy it to keep it), ``set(values)``
+    writes; both raise :class:`FMICallException` on an FMI error like fmpy's own calls.
+    """
+
+    def __init__(self, slave: Slave, names):
+        from ctypes import c_double, c_uint
+
+        import numpy as np
+
+        self.names = list(names)
+        n = len(self.names)
+        self._slave = slave
+        self._vr = (c_uint * n)(*[slave.vr(x) for x in self.names])
+        self._buf = (c_double * n)()
+        self._n = n
+        self.values = np.ctypeslib.as_array(self._buf)
+
+    def get(self):
+        s = self._slave
+        s.fmu.fmi2GetReal(s.fmu.component, self._vr, self._n, self._buf)
+        return self.values
+
+    def set(self, values) -> None:
+        s = self._slave
+        self.values[:] = values
+        s.fmu.fmi2SetReal(s.fmu.component, self._vr, self._n, self._buf)
+
+
 class Slave:
     """One co-simulation FMU instance.
 
@@ -112,6 +143,10 @@ class Slave:
 
     def get_reals(self, names) -> list[float]:
         return self.fmu.getReal([self.vr(n) for n in names])
+
+    def real_port(self, names) -> RealPort:
+        """Preallocated fast access to a fixed list of Real variables (hot loops)."""
+        return RealPort(self, names)
 
     def get(self, name: str):
         v = self.vars[name]

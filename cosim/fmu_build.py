@@ -166,11 +166,12 @@ def build_fmus(dest_dir: Path, trim_path: Path | None = None,
 
     The controller FMU is built when ``controller_path`` (a controller.json) is given.
     """
-    cmd = [sys.executable, "-m", "cosim.fmu_build", "--dest", str(dest_dir)]
+    # absolute paths: the builder runs from the project folder
+    cmd = [sys.executable, "-m", "cosim.fmu_build", "--dest", str(Path(dest_dir).resolve())]
     if trim_path is not None:
-        cmd += ["--trim", str(trim_path)]
+        cmd += ["--trim", str(Path(trim_path).resolve())]
     if controller_path is not None:
-        cmd += ["--controller", str(controller_path)]
+        cmd += ["--controller", str(Path(controller_path).resolve())]
     res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if res.returncode != 0:
         raise RuntimeError(f"FMU build failed:\n{res.stdout}\n{res.stderr}")

@@ -109,8 +109,10 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
         nr = len(names)
         data = np.full((n + 1, 1 + nr + len(CONTROLLER_OUTPUTS)), np.nan)
         data[:, 0] = time
-        rotor_vr = [rotor.vr(v) for v in names]
-        ctrl_real_vr = [ctrl.vr("eta_4c"), ctrl.vr("eta_4s")]
+        rotor_out = rotor.real_port(names)
+        ctrl_out = ctrl.real_port(["eta_4c", "eta_4s"])
+        ctrl_in = ctrl.real_port(["Fz_4c", "Fz_4s"])
+        rotor_in = rotor.real_port(["eta_4c", "eta_4s"])
         ctrl_bool_vr = [ctrl.vr("saturated"), ctrl.vr("engaged")]
         fh = None
         written = 0
@@ -121,12 +123,9 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
                      + "\n")
             _write_meta(log_path, meta)
 
-        ctrl_in_vr = [ctrl.vr("Fz_4c"), ctrl.vr("Fz_4s")]
-        rotor_in_vr = [rotor.vr("eta_4c"), rotor.vr("eta_4s")]
-
         def record(k, eta=None):
-            data[k, 1:1 + nr] = rotor.fmu.getReal(rotor_vr)
-            data[k, 1 + nr:3 + nr] = ctrl.fmu.getReal(ctrl_real_vr) if eta is None else eta
+            data[k, 1:1 + nr] = rotor_out.get()
+            data[k, 1 + nr:3 + nr] = ctrl_out.get() if eta is None else eta
             data[k, 3 + nr:] = ctrl.fmu.getBoolean(ctrl_bool_vr)
 
         def flush(upto):
@@ -143,10 +142,10 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
             i_fz = (1 + names.index("Fz_4c"), 1 + names.index("Fz_4s"))
             for k in range(n):
                 t = time[k]
-                ctrl.fmu.setReal(ctrl_in_vr, [data[k, i_fz[0]], data[k, i_fz[1]]])
+                ctrl_in.set((data[k, i_fz[0]], data[k, i_fz[1]]))
                 _step(ctrl, "controller", t, h, log_path)
-                eta = ctrl.fmu.getReal(ctrl_real_vr)
-                rotor.fmu.setReal(rotor_in_vr, eta)
+                eta = ctrl_out.get()
+                rotor_in.set(eta)
                 _step(rotor, "rotor", t, h, log_path)
                 record(k + 1, eta)
                 if (k + 1) % every == 0:
@@ -171,7 +170,7 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
 
 def _step(slave: Slave, label: str, t: float, h: float, log_path):
     try:
-        slave.step(t, h)
+        slave.fmu.fmi2DoStep(slave.fmu.component, t, h, 1)
     except FMICallException as exc:
         said = slave.messages_at_least("warning")
         msg = said[-1] if said else str(exc)

@@ -235,15 +235,15 @@ class EC145Rotor(Fmi2Slave):
 
     def get_real(self, vrs):
         """fmi2GetReal; outputs come straight from the output vector."""
-        if not self._vr_to_y:
-            self._vr_to_y = {v.value_reference: self._out_index[v.name]
-                             for v in self.vars.values() if v.name in self._out_index}
-        y = self._y
         m = self._vr_to_y
+        if not m:
+            m.update({v.value_reference: self._out_index.get(v.name, -1)
+                      for v in self.vars.values()})
+        y = self._y.tolist()
         out = []
         for vr in vrs:
-            i = m.get(vr)
-            out.append(float(y[i]) if i is not None else super().get_real([vr])[0])
+            i = m.get(vr, -1)
+            out.append(y[i] if i >= 0 else float(self.vars[vr].getter()))
         return out
 
     # ---------------------------------------------------------------- helpers

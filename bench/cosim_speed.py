@@ -1,0 +1,69 @@
+"""Benchmarks of the co-simulation: closed loop through both FMUs, and the whole campaign.
+
+1. 20 s at 100 kt through both FMUs at the master's default settings (1/16 revolution
+   communication step, CSV logging of every signal): real-time factor of the stepping (load and
+   initialisation printed apart); target >= 100x.
+2. ``--campaign``: the whole chain from a clean build folder (trim, rotor FMU, identification,
+   design, controller FMU, six closed-loop runs on Dask) in a temporary copy of the project
+   folder; target <= 60 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def closed_loop() -> float:
+    from cosim.master import run_closed_loop
+
+    rotor, ctrl = ROOT / "build" / "EC145Rotor.fmu", ROOT / "build" / "HinfController.fmu"
+    if not ctrl.exists():
+        sys.exit("build/HinfController.fmu missing: run 'obc run' once first")
+    run_closed_loop(rotor, ctrl, 100.0, 0.1)  # warm caches
+    best = load = float("inf")
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(3):
+            t0 = time.perf_counter()
+            run_closed_loop(rotor, ctrl, 100.0, 0.0)
+            load = min(load, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            run_closed_loop(rotor, ctrl, 100.0, 20.0, log_path=Path(tmp) / "run.csv")
+            best = min(best, time.perf_counter() - t0)
+    rtf = 20.0 / (best - load)
+    print(f"closed loop 20 s at 100 kt, best of 3: {best:.2f} s incl. load+init {load:.2f} s")
+    print(f"target 100x: measured/target = {rtf / 100:.2f}")
+    print(f"real-time factor of the stepping: {rtf:.0f}x")
+    return rtf
+
+
+def campaign() -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp) / "work"
+        work.mkdir()
+        t0 = time.perf_counter()
+        env = dict(os.environ)
+        subprocess.run([sys.executable, "-m", "cosim.cli", "campaign"], cwd=work, env=env,
+                       check=True, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        ok = (work / "build" / "campaign.json").exists()
+        shutil.rmtree(work, ignore_errors=True)
+    print(f"campaign from a clean build folder: {wall:.1f} s (campaign.json written: {ok})")
+    print(f"target 60 s: measured/target = {wall / 60:.2f}")
+    print(f"whole campaign wall time: {wall:.1f} s")
+    return wall
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--campaign", action="store_true")
+    a = ap.parse_args()
+    campaign() if a.campaign else closed_loop()
