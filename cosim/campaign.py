@@ -37,6 +37,17 @@ def summarise(run, rev_s: float) -> dict:
     for n in ("beta_1", "zeta_1", "theta_1"):
         x = run.rotor[n]
         out[f"mean_{n}_change_deg"] = math.degrees(float(x[post].mean() - x[pre].mean()))
+    # time after engagement to reach 90 % of the final reduction
+    t90 = None
+    if red is not None and red > 0:
+        r_t = 1.0 - amp / base
+        after = np.flatnonzero((run.time >= run.engage_time) & (r_t >= 0.9 * red / 100.0))
+        t90 = float(run.time[after[0]] - run.engage_time) if after.size else None
+    out["t90_s"] = t90
+    # stability: the amplitude is not growing at the end (last second vs the one before)
+    before = _whole_revolutions(run.time, t_end - 1.0, 1.0, rev_s)
+    out["stable"] = bool(np.all(np.isfinite(amp)) and amp[post].mean()
+                         <= 1.05 * amp[before].mean() + 1e-6)
     out["log"] = run.meta.get("log")
     return out
 

@@ -116,19 +116,24 @@ def ensure_pipeline(steps_per_rev: int) -> tuple[Path, Path]:
                          out=str(ctrl_json), figures=str(BUILD / "figures"),
                          steps_per_rev=steps_per_rev)):
             raise SystemExit(1)
-    if not ctrl.exists():
+    if not ctrl.exists() or not (BUILD / "HHCController.fmu").exists():
         if cmd_build_fmus(ns(dest=str(BUILD), trim=str(trim_path), controller=str(ctrl_json),
                              steps_per_rev=steps_per_rev)):
             raise SystemExit(1)
     return rotor, ctrl
 
 
+CONTROLLER_FMUS = {"hinf": "HinfController.fmu", "hhc": "HHCController.fmu"}
+
+
 def cmd_run(args) -> int:
     from cosim.master import run_closed_loop
 
     rotor, ctrl = ensure_pipeline(args.steps_per_rev)
+    ctrl = BUILD / CONTROLLER_FMUS[args.controller]
+    label = {"hinf": "H-infinity", "hhc": "HHC"}[args.controller]
     mode = ("open loop" if args.no_control
-            else f"closed loop, H-infinity engaged at {args.engage:g} s")
+            else f"closed loop, {label} engaged at {args.engage:g} s")
     print(f"co-simulation at {args.speed:g} kt for {args.duration:g} s ({mode})")
     t0 = time.perf_counter()
 
@@ -138,7 +143,8 @@ def cmd_run(args) -> int:
 
     from cosim.master import CoSimError
 
-    log_path = BUILD / "runs" / f"{args.speed:g}kt{'_open' if args.no_control else ''}.csv"
+    suffix = "_open" if args.no_control else ("" if args.controller == "hinf" else "_hhc")
+    log_path = BUILD / "runs" / f"{args.speed:g}kt{suffix}.csv"
     try:
         run = run_closed_loop(rotor, ctrl, args.speed, args.duration, args.engage,
                               enabled=not args.no_control, log_path=log_path,
@@ -265,7 +271,9 @@ def cmd_build_fmus(args) -> int:
     if not ctrl.exists():
         print(f"{ctrl} missing: building the rotor FMU only (run 'obc design' for the "
               "controller FMU)")
-    paths = build_fmus(Path(args.dest), trim_path, ctrl if ctrl.exists() else None)
+    plants = BUILD / "plants.json"
+    paths = build_fmus(Path(args.dest), trim_path, ctrl if ctrl.exists() else None,
+                       plants if plants.exists() else None)
     for p in paths:
         problems = validate_fmu(str(p))
         status = "valid" if not problems else f"{len(problems)} problem(s)"
@@ -368,6 +376,73 @@ def cmd_export_ssp(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from cosim.campaign import campaign
+
+    rotor, _ = ensure_pipeline(args.steps_per_rev)
+    print(f"compare H-infinity and HHC (60 kt model / T-matrix) at "
+          f"{', '.join(f'{v:g}' for v in args.speeds)} kt, {args.duration:g} s each")
+    t0 = time.perf_counter()
+    results = {}
+    for key in ("hinf", "hhc"):
+        results[key] = campaign(rotor, BUILD / CONTROLLER_FMUS[key], args.speeds, args.duration,
+                                args.engage, log_dir=BUILD / "runs" / key,
+                                scheduler=args.scheduler, progress=None)
+    wall = time.perf_counter() - t0
+    rows = []
+    print(f"{'V [kt]':>7} {'ctrl':>5} {'reduction':>9} {'t90 [s]':>8} {'max eta':>9} "
+          f"{'mean Fz':>9} {'stable':>6}")
+    for i, v in enumerate(args.speeds):
+        for key in ("hinf", "hhc"):
+            r = dict(results[key][i])
+            r["controller"] = key
+            rows.append(r)
+            red = "n/a" if r["reduction_percent"] is None else f"{r['reduction_percent']:.1f}%"
+            t90 = "n/a" if r["t90_s"] is None else f"{r['t90_s']:.2f}"
+            print(f"{v:7.0f} {key:>5} {red:>9} {t90:>8} {r['max_eta_deg']:9.4f} "
+                  f"{r['mean_Fz_change_percent']:9.1e} {str(r['stable']):>6}")
+    doc = {"description": "H-infinity (designed on the 60 kt model) vs classical HHC (T-matrix "
+                          "from the 60 kt DC gains, fixed) on the nonlinear rotor FMU.",
+           "duration_s": args.duration, "engage_time_s": args.engage, "wall_s": wall,
+           "conditions": rows}
+    _write_json(Path(args.out), doc)
+    _plot_compare(rows, Path(args.figures))
+    print(f"wrote {args.out} and {args.figures}/compare_reduction.png ({wall:.1f} s)")
+    return 0
+
+
+def _plot_compare(rows, fig_dir: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cosim.master import read_log
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for key, style in (("hinf", "-"), ("hhc", "--")):
+        sel = [r for r in rows if r["controller"] == key and r["reduction_percent"] is not None]
+        ax[0].plot([r["speed_kt"] for r in sel], [r["reduction_percent"] for r in sel], style,
+                   marker="o", label=key)
+        top = [r for r in rows if r["controller"] == key and r["speed_kt"] == max(
+            x["speed_kt"] for x in rows)]
+        if top and top[0].get("log"):
+            names, data = read_log(top[0]["log"])
+            amp = np.hypot(data[:, names.index("Fz_4c")], data[:, names.index("Fz_4s")])
+            ax[1].plot(data[:, 0], amp, style, label=f"{key}, {top[0]['speed_kt']:g} kt")
+    ax[0].set_xlabel("airspeed [kt]")
+    ax[0].set_ylabel("steady-state 4/rev reduction [%]")
+    ax[1].set_xlabel("time [s]")
+    ax[1].set_ylabel("|Fz_4| [N]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend()
+    fig.tight_layout()
+    fig.savefig(fig_dir / "compare_reduction.png", dpi=110)
+    plt.close(fig)
+
+
 def _default_speeds():
     from fmu_rotor.trim import TRIM_SPEEDS_KT
 
@@ -399,6 +474,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engage", type=float, default=7.0, metavar="S",
                    help="controller engagement time (default %(default)s)")
     p.add_argument("--no-control", action="store_true", help="open loop (controller disabled)")
+    p.add_argument("--controller", choices=("hinf", "hhc"), default="hinf",
+                   help="H-infinity (default) or classical HHC controller FMU")
     p.add_argument("--log-every", type=int, default=1, metavar="N",
                    help="log every N-th communication point (1/16 revolution each; default 1)")
     p.add_argument("--figures", default=str(BUILD / "figures"))
@@ -446,6 +523,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=20.0, metavar="S")
     p.add_argument("--out", default=str(BUILD / "obc_loop.ssp"))
     p.set_defaults(func=cmd_export_ssp)
+
+    p = sub.add_parser("compare", help="H-infinity vs HHC at all speeds -> build/compare.json")
+    p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S")
+    p.add_argument("--engage", type=float, default=7.0, metavar="S")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    p.add_argument("--out", default=str(BUILD / "compare.json"))
+    p.add_argument("--figures", default=str(BUILD / "figures"))
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority")
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")

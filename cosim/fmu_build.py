@@ -160,8 +160,40 @@ def build_controller_fmu(dest_dir: Path, controller_path: Path) -> Path:
     return out
 
 
+def build_hhc_fmu(dest_dir: Path, plants_path: Path, design_speed_kt: float = 60.0) -> Path:
+    """Build ``HHCController.fmu``; its T-matrix is the DC gain of the identified model."""
+    from pythonfmu import FmuBuilder
+
+    from controller.hhc import t_matrix
+    from controller.plants import load_models
+    from cosim.slaves.fmi_support import UNITS
+
+    model = [m for m in load_models(plants_path) if m.speed_kt == design_speed_kt][0]
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="obc_fmu_") as tmp:
+        stage = Path(tmp)
+        shutil.copy2(SLAVES / "hhcctrl_fmu.py", stage / "hhcctrl_fmu.py")
+        shutil.copy2(SLAVES / "fmi_support.py", stage / "hhcctrl_support.py")
+        shutil.copy2(ROOT / "controller" / "hhc.py", stage / "hhcctrl_core.py")
+        (stage / "hhcctrl_tmatrix.json").write_text(json.dumps(
+            {"T": t_matrix(model).tolist(), "units": "N/rad", "design_speed_kt": design_speed_kt,
+             "source": str(plants_path)}))
+        script = stage / "hhcctrl_fmu.py"
+        units = _slave_units(script, "HHCController", stage)
+        out = dest_dir / "HHCController.fmu"
+        FmuBuilder.build_FMU(script, dest=out,
+                             project_files=[stage / "hhcctrl_support.py",
+                                            stage / "hhcctrl_core.py",
+                                            stage / "hhcctrl_tmatrix.json"],
+                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    complete_model_description(out, units, UNITS)
+    return out
+
+
 def build_fmus(dest_dir: Path, trim_path: Path | None = None,
-               controller_path: Path | None = None) -> list[Path]:
+               controller_path: Path | None = None, plants_path: Path | None = None
+               ) -> list[Path]:
     """Build every FMU in a fresh Python process; returns their paths.
 
     The controller FMU is built when ``controller_path`` (a controller.json) is given.
@@ -172,6 +204,8 @@ def build_fmus(dest_dir: Path, trim_path: Path | None = None,
         cmd += ["--trim", str(Path(trim_path).resolve())]
     if controller_path is not None:
         cmd += ["--controller", str(Path(controller_path).resolve())]
+    if plants_path is not None:
+        cmd += ["--plants", str(Path(plants_path).resolve())]
     res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if res.returncode != 0:
         raise RuntimeError(f"FMU build failed:\n{res.stdout}\n{res.stderr}")
@@ -184,10 +218,13 @@ def main(argv=None) -> int:
     ap.add_argument("--trim", default=None, help="trim table to bundle (default: trim now)")
     ap.add_argument("--controller", default=None, help="controller.json: also build the "
                     "controller FMU")
+    ap.add_argument("--plants", default=None, help="plants.json: also build the HHC FMU")
     args = ap.parse_args(argv)
     paths = [build_rotor_fmu(Path(args.dest), Path(args.trim) if args.trim else None)]
     if args.controller:
         paths.append(build_controller_fmu(Path(args.dest), Path(args.controller)))
+    if args.plants:
+        paths.append(build_hhc_fmu(Path(args.dest), Path(args.plants)))
     for p in paths:
         print(p)
     return 0

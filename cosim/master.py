@@ -78,7 +78,8 @@ def rotor_logged_names(slave: Slave) -> list[str]:
 def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration: float = 20.0,
                     engage_time: float = 7.0, enabled: bool = True,
                     substeps: int = DEFAULT_SUBSTEPS, log_path: Path | None = None,
-                    log_every: int = 1, progress=None) -> Run:
+                    log_every: int = 1, controller_params: dict | None = None,
+                    progress=None) -> Run:
     """Run the loop; ``substeps`` rotor integration steps per communication step.
 
     With ``log_path`` (a .csv) the signals are written as the run goes and a sidecar
@@ -92,7 +93,7 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
     log_path = None if log_path is None else Path(log_path)
     with Slave(rotor_fmu, "rotor") as rotor, Slave(controller_fmu, "controller") as ctrl:
         rotor.initialize(airspeed=speed_kt * KNOT)
-        ctrl.initialize(engage_time=engage_time, enabled=enabled)
+        ctrl.initialize(engage_time=engage_time, enabled=enabled, **(controller_params or {}))
         h = substeps * rotor.get("integrator_step")
         n = int(math.floor(duration / h + 1e-9))
         names = rotor_logged_names(rotor)
@@ -103,7 +104,9 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
                 "controller_fmu": str(controller_fmu), "controller_guid": ctrl.md.guid,
                 "trim": {k: rotor.get(k) for k in ("theta_0", "theta_1c", "theta_1s",
                                                     "alpha_shaft", "lambda_i")},
-                "controller_gamma": ctrl.get("gamma"), "git_version": _git_version(),
+                "controller_model": ctrl.md.modelName,
+                "controller_gamma": ctrl.get("gamma") if "gamma" in ctrl.vars else None,
+                "git_version": _git_version(),
                 "started": _time.strftime("%Y-%m-%dT%H:%M:%S%z"), "status": "running"}
         time = h * np.arange(n + 1)
         nr = len(names)

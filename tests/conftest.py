@@ -68,3 +68,15 @@ def controller_fmu(tmp_path_factory, hinf_design, fmu_dir):
     path.write_text(json.dumps(hinf_design.to_json()))
     build_fmus(d, fmu_dir / "trim.json", path)
     return d / "HinfController.fmu"
+
+
+@pytest.fixture(scope="session")
+def hhc_fmu(tmp_path_factory, rotor_records, rotor_models, fmu_dir):
+    """HHCController.fmu with the T-matrix of the session's 60 kt model."""
+    from controller.plants import plants_json
+
+    d = tmp_path_factory.mktemp("hhc")
+    plants = d / "plants.json"
+    plants.write_text(json.dumps(plants_json(rotor_models, rotor_records)))
+    build_fmus(d, fmu_dir / "trim.json", None, plants)
+    return d / "HHCController.fmu"
