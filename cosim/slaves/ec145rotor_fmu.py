@@ -13,10 +13,8 @@ outputs from an RK4 step to that instant taken on a copy of the state.  Inputs a
 from __future__ import annotations
 
 import copy
-import json
 import math
 from dataclasses import fields
-from pathlib import Path
 
 import numpy as np
 
@@ -61,17 +59,6 @@ _PUBLISHED_LOADS = [(k, _kernel.LOAD_NAMES.index(k))
 _HARM_NAMES = [(f"{ch}_4c", f"{ch}_4s") for ch in HARM_CHANNELS]
 
 
-def _load_trim_table(resources: str | None):
-    candidates = []
-    if resources:
-        candidates.append(Path(resources) / TRIM_FILE)
-    candidates.append(Path(__file__).with_name(TRIM_FILE))
-    for p in candidates:
-        if p.exists():
-            return json.loads(p.read_text())
-    return None
-
-
 class EC145Rotor(Fmi2Slave):
     author = "obc-hinf"
     description = ("Nonlinear four-blade EC-145 hingeless rotor with active trailing-edge flaps: "
@@ -83,7 +70,7 @@ class EC145Rotor(Fmi2Slave):
         super().__init__(**kwargs)
         self.failed = None
         self.bad_inputs = set()
-        self._trim_table = _load_trim_table(self.resources)
+        self._trim_table = fmi.load_resource_json(self.resources, TRIM_FILE, __file__)
         d = self._default_trim()
         # ------------------------------------------------------------ inputs
         self.eta_4c = 0.0

@@ -179,6 +179,62 @@ def store(slave, name):
     return lambda v: setattr(slave, name, v)
 
 
+def load_resource_json(resources, filename: str, module_file: str):
+    """A JSON file from the FMU's resources folder (or beside ``module_file``), else None."""
+    import json
+    from pathlib import Path
+
+    for p in ([Path(resources) / filename] if resources else []) + [
+            Path(module_file).with_name(filename)]:
+        if p.exists():
+            return json.loads(p.read_text())
+    return None
+
+
+def add_controller_interface(slave, *, engage_time: float = 7.0,
+                             flap_limit: float = math.radians(2.0),
+                             engage_doc: str = "time at which the controller starts acting "
+                                               "(outputs zero before)") -> None:
+    """The interface shared by the vibration-controller FMUs (H-infinity and HHC).
+
+    Inputs Fz_4c, Fz_4s (N); parameters engage_time (s), flap_limit (rad), enabled; outputs
+    eta_4c, eta_4s (rad), saturated, engaged.
+    """
+    C, V, Ini = Fmi2Causality, Fmi2Variability, Fmi2Initial
+    slave.Fz_4c = slave.Fz_4s = 0.0
+    for name, part in (("Fz_4c", "cosine"), ("Fz_4s", "sine")):
+        add_real(slave, name, causality=C.input, variability=V.continuous, unit="N",
+                 description=f"measured 4/rev {part} harmonic of the vertical hub force",
+                 getter=getter(slave, name),
+                 setter=finite_setter(slave, name, store(slave, name)))
+    slave.engage_time = float(engage_time)
+    slave.flap_limit = float(flap_limit)
+    slave.enabled = True
+    add_real(slave, "engage_time", causality=C.parameter, variability=V.fixed, unit="s",
+             description=engage_doc, getter=getter(slave, "engage_time"),
+             setter=finite_setter(slave, "engage_time", store(slave, "engage_time")))
+    add_real(slave, "flap_limit", causality=C.parameter, variability=V.fixed, unit="rad",
+             display_unit="deg",
+             description="limit of the commanded flap amplitude sqrt(eta_4c^2 + eta_4s^2)",
+             getter=getter(slave, "flap_limit"),
+             setter=finite_setter(slave, "flap_limit", store(slave, "flap_limit")))
+    add_boolean(slave, "enabled", causality=C.parameter, variability=V.fixed,
+                description="false: the outputs stay zero (open loop)",
+                getter=lambda: slave.enabled, setter=lambda v: setattr(slave, "enabled", bool(v)))
+    slave.eta_4c = slave.eta_4s = 0.0
+    slave.saturated = slave.engaged = False
+    for name, part in (("eta_4c", "cosine"), ("eta_4s", "sine")):
+        add_real(slave, name, causality=C.output, variability=V.continuous, unit="rad",
+                 display_unit="deg", description=f"4/rev {part} flap command",
+                 initial=Ini.calculated, getter=getter(slave, name))
+    add_boolean(slave, "saturated", causality=C.output, variability=V.discrete,
+                description="true while the flap limit acts", initial=Ini.calculated,
+                getter=lambda: slave.saturated)
+    add_boolean(slave, "engaged", causality=C.output, variability=V.discrete,
+                description="true once engage_time is reached (and enabled)",
+                initial=Ini.calculated, getter=lambda: slave.engaged)
+
+
 def guarded(slave, what: str, func, *args):
     """Run ``func``; on an exception log it with traceback as fmi2Error and return False."""
     try:
@@ -190,6 +246,7 @@ def guarded(slave, what: str, func, *args):
         return False
 
 
-__all__ = ["Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability", "UNITS", "add_boolean",
-           "add_integer", "add_real", "begin_step", "do_step", "exit_initialization_mode",
-           "finite_setter", "fmi_unit", "getter", "guarded", "setup_experiment", "store"]
+__all__ = ["Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability", "UNITS",
+           "add_boolean", "add_controller_interface", "add_integer", "add_real", "begin_step",
+           "do_step", "exit_initialization_mode", "finite_setter", "fmi_unit", "getter",
+           "guarded", "load_resource_json", "setup_experiment", "store"]

@@ -11,9 +11,7 @@ least squares on the increments (``t_estimation`` = 1).
 from __future__ import annotations
 
 import copy
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 from pythonfmu import DefaultExperiment, Fmi2Slave
@@ -31,14 +29,6 @@ I = fmi.Fmi2Initial  # noqa: E741
 DATA_FILE = "hhcctrl_tmatrix.json"
 
 
-def _load(resources):
-    for p in ([Path(resources) / DATA_FILE] if resources else []) + [
-            Path(__file__).with_name(DATA_FILE)]:
-        if p.exists():
-            return json.loads(p.read_text())
-    return None
-
-
 class HHCController(Fmi2Slave):
     author = "obc-hinf"
     description = ("Classical higher-harmonic control of the 4/rev vertical hub force with 4/rev "
@@ -49,26 +39,16 @@ class HHCController(Fmi2Slave):
         super().__init__(**kwargs)
         self.failed = None
         self.bad_inputs = set()
-        data = _load(self.resources)
+        data = fmi.load_resource_json(self.resources, DATA_FILE, __file__)
         T = np.array(data["T"]) if data else np.array([[1.0, 0.0], [0.0, 1.0]])
-        self.Fz_4c = 0.0
-        self.Fz_4s = 0.0
-        for name in ("Fz_4c", "Fz_4s"):
-            fmi.add_real(self, name, causality=C.input, variability=V.continuous, unit="N",
-                         description=f"measured 4/rev {name[-1]} harmonic of the vertical hub "
-                         "force", getter=self._getter(name),
-                         setter=fmi.finite_setter(self, name, self._store(name)))
-        self.engage_time = 7.0
-        self.flap_limit = math.radians(2.0)
+        fmi.add_controller_interface(self, engage_doc="time of the first update (outputs zero "
+                                     "before)")
         self.update_period = 3 * 2 * math.pi / (2 * math.pi * 6.39)
         self.alpha = 0.5
         self.q = 1.0
         self.r = 0.0
         self.forgetting = 0.95
         for name, unit, disp, desc in (
-                ("engage_time", "s", None, "time of the first update (outputs zero before)"),
-                ("flap_limit", "rad", "deg", "limit of the flap amplitude sqrt(eta_4c^2 + "
-                                             "eta_4s^2)"),
                 ("update_period", "s", None, "time between updates (default 3 revolutions)"),
                 ("alpha", "1", None, "relaxation of the update, 0 < alpha <= 1"),
                 ("q", "1", None, "output weight: Q = q I (1/N^2)"),
@@ -88,30 +68,11 @@ class HHCController(Fmi2Slave):
                              setter=fmi.finite_setter(
                                  self, f"T_{i + 1}{j + 1}",
                                  lambda v, i=i, j=j: self.T.__setitem__((i, j), v)))
-        self.enabled = True
         self.t_estimation = 0
-        fmi.add_boolean(self, "enabled", causality=C.parameter, variability=V.fixed,
-                        description="false: the outputs stay zero (open loop)",
-                        getter=lambda: self.enabled,
-                        setter=lambda v: setattr(self, "enabled", bool(v)))
         fmi.add_integer(self, "t_estimation", causality=C.parameter, variability=V.fixed,
                         description="0: T fixed; 1: T identified online by recursive least "
                         "squares", getter=lambda: self.t_estimation,
                         setter=lambda v: setattr(self, "t_estimation", int(v)))
-        self.eta_4c = 0.0
-        self.eta_4s = 0.0
-        self.saturated = False
-        self.engaged = False
-        for name in ("eta_4c", "eta_4s"):
-            fmi.add_real(self, name, causality=C.output, variability=V.continuous, unit="rad",
-                         display_unit="deg", description=f"4/rev {name[-1]} flap command (held "
-                         "between updates)", initial=I.calculated, getter=self._getter(name))
-        fmi.add_boolean(self, "saturated", causality=C.output, variability=V.discrete,
-                        description="true while the flap limit acts", initial=I.calculated,
-                        getter=lambda: self.saturated)
-        fmi.add_boolean(self, "engaged", causality=C.output, variability=V.discrete,
-                        description="true once engage_time is reached (and enabled)",
-                        initial=I.calculated, getter=lambda: self.engaged)
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0,
                                                     step_size=0.009780907668231613)
         self._t_now = 0.0

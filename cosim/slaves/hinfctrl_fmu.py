@@ -13,9 +13,7 @@ back onto it (anti-windup: the state never asks for more than the actuator gives
 from __future__ import annotations
 
 import copy
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 from pythonfmu import DefaultExperiment, Fmi2Slave
@@ -31,14 +29,6 @@ V = fmi.Fmi2Variability
 I = fmi.Fmi2Initial  # noqa: E741
 DATA_FILE = "hinfctrl_controller.json"
 CONVENTION = "u = K y, S = (I - G K)^-1"
-
-
-def _load(resources):
-    for p in ([Path(resources) / DATA_FILE] if resources else []) + [
-            Path(__file__).with_name(DATA_FILE)]:
-        if p.exists():
-            return json.loads(p.read_text())
-    return None
 
 
 def zoh(A, B, h):
@@ -61,30 +51,10 @@ class HinfController(Fmi2Slave):
         super().__init__(**kwargs)
         self.failed = None
         self.bad_inputs = set()
-        data = _load(self.resources)
+        data = fmi.load_resource_json(self.resources, DATA_FILE, __file__)
         self._data = data
-        self.Fz_4c = 0.0
-        self.Fz_4s = 0.0
-        for name, desc in (("Fz_4c", "measured 4/rev cosine harmonic of the vertical hub force"),
-                           ("Fz_4s", "measured 4/rev sine harmonic of the vertical hub force")):
-            fmi.add_real(self, name, causality=C.input, variability=V.continuous, unit="N",
-                         description=desc, getter=self._getter(name),
-                         setter=fmi.finite_setter(self, name, self._store(name)))
-        self.engage_time = 7.0
-        self.flap_limit = math.radians(2.0)
-        self.enabled = True
-        fmi.add_real(self, "engage_time", causality=C.parameter, variability=V.fixed, unit="s",
-                     description="time at which the controller starts acting (outputs zero and "
-                     "state at rest before)", getter=self._getter("engage_time"),
-                     setter=fmi.finite_setter(self, "engage_time", self._store("engage_time")))
-        fmi.add_real(self, "flap_limit", causality=C.parameter, variability=V.fixed, unit="rad",
-                     display_unit="deg", description="limit of the commanded flap amplitude "
-                     "sqrt(eta_4c^2 + eta_4s^2)", getter=self._getter("flap_limit"),
-                     setter=fmi.finite_setter(self, "flap_limit", self._store("flap_limit")))
-        fmi.add_boolean(self, "enabled", causality=C.parameter, variability=V.fixed,
-                        description="false: the outputs stay zero (open loop)",
-                        getter=lambda: self.enabled,
-                        setter=lambda v: setattr(self, "enabled", bool(v)))
+        fmi.add_controller_interface(self, engage_doc="time at which the controller starts "
+                                     "acting (outputs zero and state at rest before)")
         self.order = 0 if data is None else len(data["A"])
         fmi.add_integer(self, "order", causality=C.calculatedParameter, variability=V.fixed,
                         description="number of controller states", getter=lambda: self.order)
@@ -92,21 +62,6 @@ class HinfController(Fmi2Slave):
         fmi.add_real(self, "gamma", causality=C.calculatedParameter, variability=V.fixed,
                      description="verified H-infinity norm of [Wp S; Wu K S] of the design",
                      getter=self._getter("gamma"))
-        self.eta_4c = 0.0
-        self.eta_4s = 0.0
-        self.saturated = False
-        self.engaged = False
-        for name, desc in (("eta_4c", "4/rev cosine flap command"),
-                           ("eta_4s", "4/rev sine flap command")):
-            fmi.add_real(self, name, causality=C.output, variability=V.continuous, unit="rad",
-                         display_unit="deg", description=desc, initial=I.calculated,
-                         getter=self._getter(name))
-        fmi.add_boolean(self, "saturated", causality=C.output, variability=V.discrete,
-                        description="true while the flap limit acts", initial=I.calculated,
-                        getter=lambda: self.saturated)
-        fmi.add_boolean(self, "engaged", causality=C.output, variability=V.discrete,
-                        description="true once engage_time is reached (and enabled)",
-                        initial=I.calculated, getter=lambda: self.engaged)
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0,
                                                     step_size=0.019561815336463225)
         self._x = None
