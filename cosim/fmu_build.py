@@ -25,26 +25,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SLAVES = Path(__file__).resolve().parent / "slaves"
 
 
-def _stage_rotor(stage: Path, trim_path: Path | None) -> tuple[Path, list[Path]]:
-    shutil.copy2(SLAVES / "ec145rotor_fmu.py", stage / "ec145rotor_fmu.py")
-    core = stage / "ec145rotor_core"
-    shutil.copytree(ROOT / "fmu_rotor", core,
-                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "derivation.py"))
-    shutil.copy2(SLAVES / "fmi_support.py", stage / "ec145rotor_support.py")
-    trim_file = stage / "ec145rotor_trim.json"
-    if trim_path is not None and Path(trim_path).exists():
-        shutil.copy2(trim_path, trim_file)
-    else:
-        from fmu_rotor.model import RotorModel
-        from fmu_rotor.trim import trim_all
-
-        model = RotorModel()
-        data = {"steps_per_rev": model.steps_per_rev,
-                "conditions": [r.to_json() for r in trim_all(model)]}
-        trim_file.write_text(json.dumps(data, indent=1))
-    return stage / "ec145rotor_fmu.py", [core, stage / "ec145rotor_support.py", trim_file]
-
-
 def _slave_units(script: Path, class_name: str, resources: Path) -> dict:
     sys.path.insert(0, str(script.parent))
     try:
@@ -117,8 +97,10 @@ def complete_model_description(fmu: Path, units: dict[str, tuple[str, str | None
     tmp.replace(fmu)
 
 
-def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
-    """Build ``EC145Rotor.fmu`` into ``dest_dir`` (in this process)."""
+def _build(dest_dir: Path, fmu_name: str, class_name: str, script: str,
+           files: dict[str, Path | str]) -> Path:
+    """Stage ``script`` (a file of cosim/slaves) and ``files`` (staged name -> source path, or
+    text to write), build ``<fmu_name>.fmu`` with pythonfmu and complete its description."""
     from pythonfmu import FmuBuilder
 
     from cosim.slaves.fmi_support import UNITS
@@ -127,68 +109,62 @@ def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
     dest_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="obc_fmu_") as tmp:
         stage = Path(tmp)
-        script, files = _stage_rotor(stage, trim_path)
-        units = _slave_units(script, "EC145Rotor", stage)
-        out = dest_dir / "EC145Rotor.fmu"
-        FmuBuilder.build_FMU(script, dest=out, project_files=files,
+        shutil.copy2(SLAVES / script, stage / script)
+        staged = []
+        for name, src in files.items():
+            target = stage / name
+            if isinstance(src, str):
+                target.write_text(src)
+            elif Path(src).is_dir():
+                shutil.copytree(src, target, ignore=shutil.ignore_patterns(
+                    "__pycache__", "*.pyc", "derivation.py"))
+            else:
+                shutil.copy2(src, target)
+            staged.append(target)
+        units = _slave_units(stage / script, class_name, stage)
+        out = dest_dir / f"{fmu_name}.fmu"
+        FmuBuilder.build_FMU(stage / script, dest=out, project_files=staged,
                              canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     complete_model_description(out, units, UNITS)
     return out
+
+
+def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
+    """Build ``EC145Rotor.fmu`` into ``dest_dir`` (in this process)."""
+    if trim_path is not None and Path(trim_path).exists():
+        trim = Path(trim_path)
+    else:
+        from fmu_rotor.model import RotorModel
+        from fmu_rotor.trim import trim_all
+
+        model = RotorModel()
+        trim = json.dumps({"steps_per_rev": model.steps_per_rev,
+                           "conditions": [r.to_json() for r in trim_all(model)]}, indent=1)
+    return _build(dest_dir, "EC145Rotor", "EC145Rotor", "ec145rotor_fmu.py",
+                  {"ec145rotor_core": ROOT / "fmu_rotor",
+                   "ec145rotor_support.py": SLAVES / "fmi_support.py",
+                   "ec145rotor_trim.json": trim})
 
 
 def build_controller_fmu(dest_dir: Path, controller_path: Path) -> Path:
     """Build ``HinfController.fmu`` into ``dest_dir`` from a ``controller.json``."""
-    from pythonfmu import FmuBuilder
-
-    from cosim.slaves.fmi_support import UNITS
-
-    dest_dir = Path(dest_dir)
-    dest_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="obc_fmu_") as tmp:
-        stage = Path(tmp)
-        shutil.copy2(SLAVES / "hinfctrl_fmu.py", stage / "hinfctrl_fmu.py")
-        shutil.copy2(SLAVES / "fmi_support.py", stage / "hinfctrl_support.py")
-        shutil.copy2(controller_path, stage / "hinfctrl_controller.json")
-        script = stage / "hinfctrl_fmu.py"
-        units = _slave_units(script, "HinfController", stage)
-        out = dest_dir / "HinfController.fmu"
-        FmuBuilder.build_FMU(script, dest=out,
-                             project_files=[stage / "hinfctrl_support.py",
-                                            stage / "hinfctrl_controller.json"],
-                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-    complete_model_description(out, units, UNITS)
-    return out
+    return _build(dest_dir, "HinfController", "HinfController", "hinfctrl_fmu.py",
+                  {"hinfctrl_support.py": SLAVES / "fmi_support.py",
+                   "hinfctrl_controller.json": Path(controller_path)})
 
 
 def build_hhc_fmu(dest_dir: Path, plants_path: Path, design_speed_kt: float = 60.0) -> Path:
     """Build ``HHCController.fmu``; its T-matrix is the DC gain of the identified model."""
-    from pythonfmu import FmuBuilder
-
     from controller.hhc import t_matrix
     from controller.plants import load_models
-    from cosim.slaves.fmi_support import UNITS
 
     model = [m for m in load_models(plants_path) if m.speed_kt == design_speed_kt][0]
-    dest_dir = Path(dest_dir)
-    dest_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="obc_fmu_") as tmp:
-        stage = Path(tmp)
-        shutil.copy2(SLAVES / "hhcctrl_fmu.py", stage / "hhcctrl_fmu.py")
-        shutil.copy2(SLAVES / "fmi_support.py", stage / "hhcctrl_support.py")
-        shutil.copy2(ROOT / "controller" / "hhc.py", stage / "hhcctrl_core.py")
-        (stage / "hhcctrl_tmatrix.json").write_text(json.dumps(
-            {"T": t_matrix(model).tolist(), "units": "N/rad", "design_speed_kt": design_speed_kt,
-             "source": str(plants_path)}))
-        script = stage / "hhcctrl_fmu.py"
-        units = _slave_units(script, "HHCController", stage)
-        out = dest_dir / "HHCController.fmu"
-        FmuBuilder.build_FMU(script, dest=out,
-                             project_files=[stage / "hhcctrl_support.py",
-                                            stage / "hhcctrl_core.py",
-                                            stage / "hhcctrl_tmatrix.json"],
-                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-    complete_model_description(out, units, UNITS)
-    return out
+    tmatrix = json.dumps({"T": t_matrix(model).tolist(), "units": "N/rad",
+                          "design_speed_kt": design_speed_kt, "source": str(plants_path)})
+    return _build(dest_dir, "HHCController", "HHCController", "hhcctrl_fmu.py",
+                  {"hhcctrl_support.py": SLAVES / "fmi_support.py",
+                   "hhcctrl_core.py": ROOT / "controller" / "hhc.py",
+                   "hhcctrl_tmatrix.json": tmatrix})
 
 
 def build_fmus(dest_dir: Path, trim_path: Path | None = None,

@@ -89,8 +89,8 @@ class EC145Rotor(Fmi2Slave):
                 ("theta_1c", "swashplate lateral cyclic, theta_1c cos psi (start: trim)"),
                 ("theta_1s", "swashplate longitudinal cyclic, theta_1s sin psi (start: trim)")):
             fmi.add_real(self, name, causality=C.input, variability=V.continuous, unit="rad",
-                         display_unit="deg", description=desc, getter=self._getter(name),
-                         setter=fmi.finite_setter(self, name, self._store(name)))
+                         display_unit="deg", description=desc, getter=fmi.getter(self, name),
+                         setter=fmi.finite_setter(self, name, fmi.store(self, name)))
         # ------------------------------------------------------------ parameters
         self.airspeed = DEFAULT_SPEED_KT * KNOT
         self.alpha_shaft = d["alpha_shaft"]
@@ -100,23 +100,23 @@ class EC145Rotor(Fmi2Slave):
         self.auto_trim = True
         fmi.add_real(self, "airspeed", causality=C.parameter, variability=V.fixed, unit="m/s",
                      display_unit="kn", description="true airspeed V; selects the trim",
-                     getter=self._getter("airspeed"),
-                     setter=fmi.finite_setter(self, "airspeed", self._store("airspeed")))
+                     getter=fmi.getter(self, "airspeed"),
+                     setter=fmi.finite_setter(self, "airspeed", fmi.store(self, "airspeed")))
         fmi.add_real(self, "alpha_shaft", causality=C.parameter, variability=V.fixed, unit="rad",
                      display_unit="deg", description="forward shaft tilt (start: trim; left at "
                      "its start value it follows the trim of the chosen airspeed)",
-                     getter=self._getter("alpha_shaft"),
-                     setter=fmi.finite_setter(self, "alpha_shaft", self._store("alpha_shaft")))
+                     getter=fmi.getter(self, "alpha_shaft"),
+                     setter=fmi.finite_setter(self, "alpha_shaft", fmi.store(self, "alpha_shaft")))
         fmi.add_real(self, "lambda_i", causality=C.parameter, variability=V.fixed, unit="1",
                      description="uniform induced inflow ratio v_i/(Omega R) (start: Glauert "
                      "inflow of the trim; follows the trim like alpha_shaft)",
-                     getter=self._getter("lambda_i"),
-                     setter=fmi.finite_setter(self, "lambda_i", self._store("lambda_i")))
+                     getter=fmi.getter(self, "lambda_i"),
+                     setter=fmi.finite_setter(self, "lambda_i", fmi.store(self, "lambda_i")))
         fmi.add_real(self, "flap_limit", causality=C.parameter, variability=V.fixed, unit="rad",
                      display_unit="deg", description="actuator limit of the flap amplitude "
                      "sqrt(eta_4c^2 + eta_4s^2); larger commands are scaled down and logged",
-                     getter=self._getter("flap_limit"),
-                     setter=fmi.finite_setter(self, "flap_limit", self._store("flap_limit")))
+                     getter=fmi.getter(self, "flap_limit"),
+                     setter=fmi.finite_setter(self, "flap_limit", fmi.store(self, "flap_limit")))
         fmi.add_integer(self, "steps_per_rev", causality=C.parameter, variability=V.fixed,
                         description="RK4 integration steps per rotor revolution (>= 8)",
                         getter=lambda: self.steps_per_rev,
@@ -142,7 +142,7 @@ class EC145Rotor(Fmi2Slave):
         fmi.add_real(self, "integrator_step", causality=C.calculatedParameter,
                      variability=V.fixed, unit="s", display_unit="ms",
                      description="fixed RK4 step: one revolution / steps_per_rev",
-                     getter=self._getter("integrator_step"))
+                     getter=fmi.getter(self, "integrator_step"))
         # ------------------------------------------------------------ outputs
         outputs = [
             ("Fz", "N", None, "total vertical aerodynamic force of the four blades (paper eq. 10)"),
@@ -234,12 +234,6 @@ class EC145Rotor(Fmi2Slave):
         return out
 
     # ---------------------------------------------------------------- helpers
-    def _getter(self, name):
-        return fmi.getter(self, name)
-
-    def _store(self, name):
-        return fmi.store(self, name)
-
     def _default_trim(self):
         tab = self._trim_table
         if tab is not None:

@@ -55,8 +55,8 @@ class HHCController(Fmi2Slave):
                 ("r", "1", None, "control weight: R = r I (1/rad^2)"),
                 ("forgetting", "1", None, "forgetting factor of the RLS estimate of T")):
             fmi.add_real(self, name, causality=C.parameter, variability=V.fixed, unit=unit,
-                         display_unit=disp, description=desc, getter=self._getter(name),
-                         setter=fmi.finite_setter(self, name, self._store(name)))
+                         display_unit=disp, description=desc, getter=fmi.getter(self, name),
+                         setter=fmi.finite_setter(self, name, fmi.store(self, name)))
         self.T = T.copy()
         for i in range(2):
             for j in range(2):
@@ -80,12 +80,6 @@ class HHCController(Fmi2Slave):
         self._next = 0.0
         self._rls = None
         self._last = None
-
-    def _getter(self, name):
-        return fmi.getter(self, name)
-
-    def _store(self, name):
-        return fmi.store(self, name)
 
     setup_experiment = fmi.setup_experiment
     exit_initialization_mode = fmi.exit_initialization_mode

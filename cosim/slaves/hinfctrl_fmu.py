@@ -61,19 +61,13 @@ class HinfController(Fmi2Slave):
         self.gamma = 0.0 if data is None else float(data["gamma"])
         fmi.add_real(self, "gamma", causality=C.calculatedParameter, variability=V.fixed,
                      description="verified H-infinity norm of [Wp S; Wu K S] of the design",
-                     getter=self._getter("gamma"))
+                     getter=fmi.getter(self, "gamma"))
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0,
                                                     step_size=0.019561815336463225)
         self._x = None
         self._t_now = 0.0
         self._disc_h = None
         self._Ad = self._Bd = None
-
-    def _getter(self, name):
-        return fmi.getter(self, name)
-
-    def _store(self, name):
-        return fmi.store(self, name)
 
     # ---------------------------------------------------------------- FMI entry points
     setup_experiment = fmi.setup_experiment
