@@ -486,7 +486,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trim", default=str(BUILD / "trim.json"),
                    help="trim table bundled in the rotor FMU (made when missing)")
     p.add_argument("--controller", default=str(BUILD / "controller.json"),
-                   help="controller bundled in HinfController.fmu (built when present)")
+                   help="controller compiled into HinfController.fmu, a C FMU (built when present; "
+                   "needs a C compiler)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("identify", help="identify the 2x2 4/rev models, write build/plants.json")

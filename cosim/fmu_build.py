@@ -1,4 +1,4 @@
-"""Build the project's FMUs with pythonfmu and complete their modelDescription.
+"""Build the project's FMUs: the rotor and HHC with pythonfmu, the H-infinity controller in C.
 
 pythonfmu 0.7 writes no units, no display units and no InitialUnknowns, and lists outputs
 without dependencies; :func:`complete_model_description` adds them so that
@@ -147,10 +147,10 @@ def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
 
 
 def build_controller_fmu(dest_dir: Path, controller_path: Path) -> Path:
-    """Build ``HinfController.fmu`` into ``dest_dir`` from a ``controller.json``."""
-    return _build(dest_dir, "HinfController", "HinfController", "hinfctrl_fmu.py",
-                  {"hinfctrl_support.py": SLAVES / "fmi_support.py",
-                   "hinfctrl_controller.json": Path(controller_path)})
+    """Build ``HinfController.fmu`` (a C FMU, see :mod:`cosim.cfmu`) from a ``controller.json``."""
+    from cosim.cfmu import build_hinf_fmu
+
+    return build_hinf_fmu(dest_dir, controller_path)
 
 
 def build_hhc_fmu(dest_dir: Path, plants_path: Path, design_speed_kt: float = 60.0) -> Path:

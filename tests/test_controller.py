@@ -11,7 +11,7 @@ from scipy.signal import lsim
 from controller.hinf import CONVENTION, evaluate, generalized_plant, loops, plant
 from cosim.fmi_host import FMICallException, Slave
 
-H = 0.019561815336463225  # default communication step (1/8 rev)
+H = 0.019561815336463225  # 1/8 revolution (twice the default step: shorter tests)
 
 
 def test_gamma_verified_independently(hinf_design):
@@ -145,10 +145,58 @@ def test_controller_fmu_state_and_bad_input(controller_fmu):
             s.step(10 * H, H)
         assert any("Fz_4s" in m for m in s.messages_at_least("error"))
     with Slave(controller_fmu, "bad") as s:
-        s.initialize(flap_limit=-1.0)
         with pytest.raises(FMICallException):
-            s.step(0.0, H)
+            s.initialize(flap_limit=-1.0)
         assert any("flap_limit" in m for m in s.messages_at_least("error"))
+
+
+def test_controller_fmu_recovers_from_bad_input_and_guards_its_calls(controller_fmu):
+    with Slave(controller_fmu, "rec") as s:
+        s.initialize(engage_time=0.0)
+        s.set(Fz_4c=100.0, Fz_4s=20.0)
+        s.step(0.0, H)
+        good = s.get_reals(["eta_4c", "eta_4s"])
+        s.set(Fz_4c=float("nan"))  # refused, the old value is kept
+        assert s.get("Fz_4c") == 100.0
+        with pytest.raises(FMICallException):
+            s.step(H, H)
+        s.set(Fz_4c=100.0)  # a finite value clears it
+        s.step(H, H)
+        assert s.get_reals(["eta_4c", "eta_4s"]) != good
+        # a fixed parameter after initialisation, a step that skips time, a zero step
+        with pytest.raises(FMICallException):
+            s.set(flap_limit=0.1)
+        with pytest.raises(FMICallException):
+            s.step(5 * H, H)
+        with pytest.raises(FMICallException):
+            s.step(2 * H, 0.0)
+        said = " ".join(s.messages_at_least("error"))
+        assert "flap_limit is a fixed parameter" in said
+        assert "does not continue the last step" in said and "must be finite and > 0" in said
+        assert s.get("order") == 18
+
+
+def test_controller_fmu_serialized_state_round_trips(controller_fmu):
+    with Slave(controller_fmu, "ser") as s:
+        s.initialize(engage_time=0.0)
+        for k in range(4):
+            s.set(Fz_4c=100.0 * k, Fz_4s=-30.0)
+            s.step(k * H, H)
+        blob = s.fmu.serializeFMUstate(s.fmu.getFMUstate())
+        ref = []
+        for k in range(4, 8):
+            s.step(k * H, H)
+            ref.append(s.get_reals(["eta_4c", "eta_4s"]))
+    with Slave(controller_fmu, "ser2") as s2:
+        s2.initialize(engage_time=100.0)
+        s2.fmu.setFMUstate(s2.fmu.deSerializeFMUstate(blob))
+        out = []
+        for k in range(4, 8):
+            s2.step(k * H, H)
+            out.append(s2.get_reals(["eta_4c", "eta_4s"]))
+        assert out == ref  # bit-identical, engage_time came back with the state
+        with pytest.raises(FMICallException):
+            s2.fmu.deSerializeFMUstate(blob[:-1])
 
 
 def test_linear_loop_with_fmu_matches_prediction(controller_fmu, hinf_design, rotor_models):
@@ -191,3 +239,85 @@ def test_controller_json_convention(hinf_design):
     assert doc["convention"] == CONVENTION
     assert np.array(doc["A"]).shape == (18, 18) and np.array(doc["B"]).shape == (18, 2)
     assert doc["design_speed_kt"] == 60.0 and doc["weights"]["Wu"] == 1e5
+
+
+def _fmpy_reference(fmu, n=50, **params):
+    with Slave(fmu, "ref") as s:
+        s.initialize(**params)
+        for k in range(n):
+            s.set(Fz_4c=100.0 + k, Fz_4s=20.0)
+            s.step(k * H, H)
+        return s.get_reals(["eta_4c", "eta_4s"]), s.get("engaged")
+
+
+def test_controller_fmu_in_ecospy_equals_fmpy(controller_fmu):
+    """A second FMI engine (ecospy, C++) runs the C FMU to the same bits."""
+    ecospy = pytest.importorskip("ecospy")
+    ss = ecospy.EcosSimulationStructure()
+    ss.add_model("k", str(controller_fmu))
+    sim = ecospy.EcosSimulation(structure=ss, step_size=H)
+    try:
+        sim.set_real("k::engage_time", 0.05)
+        sim.init()
+        for k in range(50):
+            sim.set_real("k::Fz_4c", 100.0 + k)
+            sim.set_real("k::Fz_4s", 20.0)
+            sim.step(1)
+        got = [sim.get_real("k::eta_4c"), sim.get_real("k::eta_4s")]
+        engaged = sim.get_bool("k::engaged")
+    finally:
+        sim.terminate()
+        sim.free()
+    ref, ref_engaged = _fmpy_reference(controller_fmu, engage_time=0.05)
+    assert got == ref and engaged is ref_engaged is True
+    assert np.linalg.norm(ref) > 0
+
+
+def test_controller_fmu_needs_no_python(controller_fmu, hinf_design, tmp_path):
+    """ecos, a C++ FMI host, runs the controller FMU with an empty environment (no Python, no
+    LD_PRELOAD: unlike a pythonfmu FMU)."""
+    import csv
+    import os
+    import subprocess
+    from pathlib import Path
+
+    ecospy = pytest.importorskip("ecospy")
+    exe = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not exe.exists():
+        pytest.skip("ecospy ships no ecos executable for this platform")
+    os.chmod(exe, 0o755)
+    subprocess.run([str(exe), "simulate", "--path", str(controller_fmu), "--stopTime", "0.5",
+                    "--stepSize", repr(H), "--noParallel", "-l", "warn"], cwd=tmp_path,
+                   env={"PATH": "/usr/bin:/bin"}, check=True, capture_output=True, timeout=120)
+    rows = list(csv.reader((tmp_path / "HinfController.csv").open()))
+    head = [h.strip() for h in rows[0]]
+    last = dict(zip(head, (v.strip() for v in rows[-1])))
+    assert int(last["instance::order[INT]"]) == hinf_design.order
+    assert float(last["instance::gamma[REAL]"]) == pytest.approx(hinf_design.gamma, abs=1e-6)
+    assert 0.5 - H - 1e-6 <= float(last["time"]) <= 0.5 + 1e-6  # stepped up to stopTime
+
+
+def test_controller_fmu_rebuilds_from_its_sources(controller_fmu, tmp_path):
+    """The FMU ships complete sources listed in its modelDescription: fmpy's CMake build makes
+    a binary from them that computes the same bits (how to get it on another platform)."""
+    import shutil
+    import zipfile
+
+    from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None:
+        pytest.fail("cmake is a dev dependency (pip install -e '.[dev]')")
+    src = tmp_path / "unzipped"
+    with zipfile.ZipFile(controller_fmu) as zf:
+        zf.extractall(src)
+    shutil.rmtree(src / "binaries")
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(src.resolve(), build_dir=tmp_path / "cmake")
+    rebuilt = tmp_path / "HinfController.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as zf:
+        for p in sorted(src.rglob("*")):
+            if p.is_file():
+                zf.write(p, p.relative_to(src).as_posix())
+    assert validate_fmu(str(rebuilt)) == []
+    assert _fmpy_reference(rebuilt, engage_time=0.05) == \
+        _fmpy_reference(controller_fmu, engage_time=0.05)

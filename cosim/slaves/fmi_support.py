@@ -191,48 +191,54 @@ def load_resource_json(resources, filename: str, module_file: str):
     return None
 
 
-def add_controller_interface(slave, *, engage_time: float = 7.0,
-                             flap_limit: float = math.radians(2.0),
-                             engage_doc: str = "time at which the controller starts acting "
-                                               "(outputs zero before)") -> None:
-    """The interface shared by the vibration-controller FMUs (H-infinity and HHC).
+#: The interface shared by the vibration-controller FMUs (H-infinity in C, HHC in Python), as
+#: data: (name, type, causality, variability, initial, unit, display unit, start, description).
+#: The pythonfmu slaves register it with :func:`add_controller_interface`; the C FMU's variable
+#: table and modelDescription are generated from it (cosim/cfmu).
+CONTROLLER_INTERFACE = (
+    ("Fz_4c", "Real", "input", "continuous", None, "N", None, 0.0,
+     "measured 4/rev cosine harmonic of the vertical hub force"),
+    ("Fz_4s", "Real", "input", "continuous", None, "N", None, 0.0,
+     "measured 4/rev sine harmonic of the vertical hub force"),
+    ("engage_time", "Real", "parameter", "fixed", None, "s", None, 7.0,
+     "time at which the controller starts acting (outputs zero before)"),
+    ("flap_limit", "Real", "parameter", "fixed", None, "rad", "deg", math.radians(2.0),
+     "limit of the commanded flap amplitude sqrt(eta_4c^2 + eta_4s^2)"),
+    ("enabled", "Boolean", "parameter", "fixed", None, None, None, True,
+     "false: the outputs stay zero (open loop)"),
+    ("eta_4c", "Real", "output", "continuous", "calculated", "rad", "deg", None,
+     "4/rev cosine flap command"),
+    ("eta_4s", "Real", "output", "continuous", "calculated", "rad", "deg", None,
+     "4/rev sine flap command"),
+    ("saturated", "Boolean", "output", "discrete", "calculated", None, None, None,
+     "true while the flap limit acts"),
+    ("engaged", "Boolean", "output", "discrete", "calculated", None, None, None,
+     "true once engage_time is reached (and enabled)"),
+)
 
-    Inputs Fz_4c, Fz_4s (N); parameters engage_time (s), flap_limit (rad), enabled; outputs
-    eta_4c, eta_4s (rad), saturated, engaged.
+
+def add_controller_interface(slave, descriptions: dict | None = None) -> None:
+    """Register :data:`CONTROLLER_INTERFACE` on a pythonfmu slave (attributes of the same names).
+
+    ``descriptions`` overrides the description of some variables (name -> text).
     """
     C, V, Ini = Fmi2Causality, Fmi2Variability, Fmi2Initial
-    slave.Fz_4c = slave.Fz_4s = 0.0
-    for name, part in (("Fz_4c", "cosine"), ("Fz_4s", "sine")):
-        add_real(slave, name, causality=C.input, variability=V.continuous, unit="N",
-                 description=f"measured 4/rev {part} harmonic of the vertical hub force",
-                 getter=getter(slave, name),
-                 setter=finite_setter(slave, name, store(slave, name)))
-    slave.engage_time = float(engage_time)
-    slave.flap_limit = float(flap_limit)
-    slave.enabled = True
-    add_real(slave, "engage_time", causality=C.parameter, variability=V.fixed, unit="s",
-             description=engage_doc, getter=getter(slave, "engage_time"),
-             setter=finite_setter(slave, "engage_time", store(slave, "engage_time")))
-    add_real(slave, "flap_limit", causality=C.parameter, variability=V.fixed, unit="rad",
-             display_unit="deg",
-             description="limit of the commanded flap amplitude sqrt(eta_4c^2 + eta_4s^2)",
-             getter=getter(slave, "flap_limit"),
-             setter=finite_setter(slave, "flap_limit", store(slave, "flap_limit")))
-    add_boolean(slave, "enabled", causality=C.parameter, variability=V.fixed,
-                description="false: the outputs stay zero (open loop)",
-                getter=lambda: slave.enabled, setter=lambda v: setattr(slave, "enabled", bool(v)))
-    slave.eta_4c = slave.eta_4s = 0.0
-    slave.saturated = slave.engaged = False
-    for name, part in (("eta_4c", "cosine"), ("eta_4s", "sine")):
-        add_real(slave, name, causality=C.output, variability=V.continuous, unit="rad",
-                 display_unit="deg", description=f"4/rev {part} flap command",
-                 initial=Ini.calculated, getter=getter(slave, name))
-    add_boolean(slave, "saturated", causality=C.output, variability=V.discrete,
-                description="true while the flap limit acts", initial=Ini.calculated,
-                getter=lambda: slave.saturated)
-    add_boolean(slave, "engaged", causality=C.output, variability=V.discrete,
-                description="true once engage_time is reached (and enabled)",
-                initial=Ini.calculated, getter=lambda: slave.engaged)
+    for name, typ, caus, var, ini, unit, disp, start, doc in CONTROLLER_INTERFACE:
+        doc = (descriptions or {}).get(name, doc)
+        kw = {"causality": getattr(C, caus), "variability": getattr(V, var),
+              "description": doc, "initial": None if ini is None else getattr(Ini, ini)}
+        if typ == "Real":
+            setattr(slave, name, 0.0 if start is None else float(start))
+            setter = (finite_setter(slave, name, store(slave, name))
+                      if caus in ("input", "parameter") else None)
+            add_real(slave, name, unit=unit or "1", display_unit=disp,
+                     getter=getter(slave, name), setter=setter, **kw)
+        else:
+            setattr(slave, name, bool(start))
+            setter = ((lambda n: lambda v: setattr(slave, n, bool(v)))(name)
+                      if caus == "parameter" else None)
+            add_boolean(slave, name, getter=(lambda n: lambda: getattr(slave, n))(name),
+                        setter=setter, **kw)
 
 
 def guarded(slave, what: str, func, *args):
@@ -246,7 +252,7 @@ def guarded(slave, what: str, func, *args):
         return False
 
 
-__all__ = ["Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability", "UNITS",
-           "add_boolean", "add_controller_interface", "add_integer", "add_real", "begin_step",
-           "do_step", "exit_initialization_mode", "finite_setter", "fmi_unit", "getter",
-           "guarded", "load_resource_json", "setup_experiment", "store"]
+__all__ = ["CONTROLLER_INTERFACE", "Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability",
+           "UNITS", "add_boolean", "add_controller_interface", "add_integer", "add_real",
+           "begin_step", "do_step", "exit_initialization_mode", "finite_setter", "fmi_unit",
+           "getter", "guarded", "load_resource_json", "setup_experiment", "store"]

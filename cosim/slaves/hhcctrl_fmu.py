@@ -41,8 +41,8 @@ class HHCController(Fmi2Slave):
         self.bad_inputs = set()
         data = fmi.load_resource_json(self.resources, DATA_FILE, __file__)
         T = np.array(data["T"]) if data else np.array([[1.0, 0.0], [0.0, 1.0]])
-        fmi.add_controller_interface(self, engage_doc="time of the first update (outputs zero "
-                                     "before)")
+        fmi.add_controller_interface(
+            self, {"engage_time": "time of the first update (outputs zero before)"})
         self.update_period = 3 * 2 * math.pi / (2 * math.pi * 6.39)
         self.alpha = 0.5
         self.q = 1.0

@@ -1,0 +1,150 @@
+/* H-infinity vibration controller: the model (see hinfctrl_model.h). */
+#include <math.h>
+#include <string.h>
+
+#include "hinfctrl_model.h"
+
+#define NX HINF_NX
+#define NA (HINF_NX + 2) /* size of the augmented matrix [[A, B], [0, 0]] */
+
+void hinf_defaults(HinfModel *m)
+{
+    memset(m, 0, sizeof(*m));
+    m->engage_time = HINF_START_ENGAGE_TIME;
+    m->flap_limit = HINF_START_FLAP_LIMIT;
+    m->enabled = HINF_START_ENABLED;
+}
+
+void hinf_initialize(HinfModel *m, double start_time)
+{
+    memset(m->x, 0, sizeof(m->x));
+    m->u[0] = m->u[1] = 0.0;
+    m->saturated = m->engaged = 0;
+    m->t_now = start_time;
+    m->disc_h = 0.0;
+}
+
+const char *hinf_check_parameters(const HinfModel *m)
+{
+    if (!(m->flap_limit > 0.0) || !isfinite(m->flap_limit))
+        return "flap_limit: must be finite and > 0 rad";
+    if (!(m->engage_time >= 0.0) || !isfinite(m->engage_time))
+        return "engage_time: must be finite and >= 0 s";
+    return 0;
+}
+
+static void matmul(const double *a, const double *b, double *c)
+{
+    for (int i = 0; i < NA; i++)
+        for (int j = 0; j < NA; j++) {
+            double s = 0.0;
+            for (int k = 0; k < NA; k++)
+                s += a[i * NA + k] * b[k * NA + j];
+            c[i * NA + j] = s;
+        }
+}
+
+void hinf_zoh(double h, double *Ad, double *Bd)
+{
+    /* E = exp(M h), M = [[A, B], [0, 0]]: scale so that ||M h / 2^s||_1 <= 1/4, sum the
+     * Taylor series to 18 terms (truncation below 1e-30 relative), square s times. */
+    double M[NA * NA], E[NA * NA], T[NA * NA], W[NA * NA];
+    memset(M, 0, sizeof(M));
+    for (int i = 0; i < NX; i++) {
+        for (int j = 0; j < NX; j++)
+            M[i * NA + j] = HINF_A[i * NX + j] * h;
+        for (int j = 0; j < 2; j++)
+            M[i * NA + NX + j] = HINF_B[i * 2 + j] * h;
+    }
+    double norm = 0.0;
+    for (int j = 0; j < NA; j++) {
+        double col = 0.0;
+        for (int i = 0; i < NA; i++)
+            col += fabs(M[i * NA + j]);
+        if (col > norm)
+            norm = col;
+    }
+    int s = 0;
+    while (norm > 0.25 && s < 60) {
+        norm *= 0.5;
+        s++;
+    }
+    double scale = ldexp(1.0, -s);
+    for (int i = 0; i < NA * NA; i++)
+        M[i] *= scale;
+    /* E = I + M + M^2/2! + ... (Horner: E = I + M (I + M/2 (I + M/3 (...)))) */
+    memset(E, 0, sizeof(E));
+    for (int i = 0; i < NA; i++)
+        E[i * NA + i] = 1.0;
+    for (int k = 18; k >= 1; k--) {
+        matmul(M, E, T);
+        for (int i = 0; i < NA * NA; i++)
+            E[i] = T[i] / k;
+        for (int i = 0; i < NA; i++)
+            E[i * NA + i] += 1.0;
+    }
+    for (int q = 0; q < s; q++) {
+        matmul(E, E, W);
+        memcpy(E, W, sizeof(E));
+    }
+    for (int i = 0; i < NX; i++) {
+        for (int j = 0; j < NX; j++)
+            Ad[i * NX + j] = E[i * NA + j];
+        for (int j = 0; j < 2; j++)
+            Bd[i * 2 + j] = E[i * NA + NX + j];
+    }
+}
+
+int hinf_step(HinfModel *m, double t, double h, double *amplitude)
+{
+    int events = 0;
+    *amplitude = 0.0;
+    double tol = 1e-9 * (h > 1.0 ? h : 1.0);
+    if (!m->enabled || t < m->engage_time - tol) {
+        m->u[0] = m->u[1] = 0.0;
+        return 0;
+    }
+    if (!m->engaged) {
+        m->engaged = 1;
+        events |= HINF_EVENT_ENGAGED;
+    }
+    if (m->disc_h != h) {
+        hinf_zoh(h, m->Ad, m->Bd);
+        m->disc_h = h;
+    }
+    double xn[NX];
+    for (int i = 0; i < NX; i++) {
+        double s = m->Bd[i * 2] * m->y[0] + m->Bd[i * 2 + 1] * m->y[1];
+        const double *row = m->Ad + i * NX;
+        for (int j = 0; j < NX; j++)
+            s += row[j] * m->x[j];
+        xn[i] = s;
+    }
+    double u[2];
+    for (int r = 0; r < 2; r++) {
+        double s = HINF_D[r * 2] * m->y[0] + HINF_D[r * 2 + 1] * m->y[1];
+        for (int j = 0; j < NX; j++)
+            s += HINF_C[r * NX + j] * xn[j];
+        u[r] = s;
+    }
+    double amp = hypot(u[0], u[1]);
+    *amplitude = amp;
+    int sat = amp > m->flap_limit;
+    if (sat) {
+        double scale = m->flap_limit / amp;
+        u[0] *= scale;
+        u[1] *= scale;
+        if (HINF_D_IS_ZERO) /* u = C x: scaling the state puts it on the limit */
+            for (int i = 0; i < NX; i++)
+                xn[i] *= scale;
+        if (!m->saturated)
+            events |= HINF_EVENT_SATURATED;
+    } else if (m->saturated) {
+        events |= HINF_EVENT_UNSATURATED;
+    }
+    m->saturated = sat;
+    memcpy(m->x, xn, sizeof(xn));
+    m->u[0] = u[0];
+    m->u[1] = u[1];
+    return events;
+}

@@ -1,0 +1,57 @@
+/* H-infinity vibration controller: the model, without any FMI plumbing.
+ *
+ * Paper-sign controller u = K y (y: Fz_4c, Fz_4s in N; u: eta_4c, eta_4s in rad) in state
+ * space x' = A x + B y, u = C x + D y, run as its exact zero-order-hold discretisation at the
+ * communication step h: x_{k+1} = Ad x_k + Bd y_k, u_{k+1} = C x_{k+1} + D y_k (no direct
+ * feedthrough).  Ad, Bd come from exp([[A, B], [0, 0]] h) (scaling and squaring of a Taylor
+ * series) and are recomputed whenever h changes.  Before engage_time the state rests and the
+ * outputs are zero, so engagement is bumpless.  The flap amplitude hypot(eta_4c, eta_4s) is
+ * limited to flap_limit; when the limit acts the state is scaled with the command (D = 0), so
+ * the state never asks for more than the actuator gives (anti-windup).
+ *
+ * The matrices and sizes come from the generated hinfctrl_config.h (HINF_NX states).
+ */
+#ifndef HINFCTRL_MODEL_H
+#define HINFCTRL_MODEL_H
+
+#include "hinfctrl_config.h"
+
+typedef struct {
+    /* parameters */
+    double engage_time;        /* s */
+    double flap_limit;         /* rad */
+    int enabled;
+    /* inputs */
+    double y[2];               /* Fz_4c, Fz_4s [N] */
+    /* outputs */
+    double u[2];               /* eta_4c, eta_4s [rad] */
+    int saturated;
+    int engaged;
+    /* state */
+    double x[HINF_NX];
+    double t_now;              /* end of the last communication step [s] */
+    double disc_h;             /* step of Ad, Bd (0: not computed) */
+    double Ad[HINF_NX * HINF_NX];
+    double Bd[HINF_NX * 2];
+} HinfModel;
+
+/* What happened in a step, for the caller to log. */
+enum { HINF_EVENT_ENGAGED = 1, HINF_EVENT_SATURATED = 2, HINF_EVENT_UNSATURATED = 4 };
+
+/* Parameters at their start values, inputs, outputs and state zero. */
+void hinf_defaults(HinfModel *m);
+
+/* Reset the state to rest at start_time (outputs zero, not engaged). */
+void hinf_initialize(HinfModel *m, double start_time);
+
+/* 0 if the parameters are valid, else a message naming the offending one. */
+const char *hinf_check_parameters(const HinfModel *m);
+
+/* Advance from t by h with the held input m->y; returns HINF_EVENT_* flags;
+ * *amplitude receives the unlimited command amplitude (rad). */
+int hinf_step(HinfModel *m, double t, double h, double *amplitude);
+
+/* Exact ZOH of (A, B) at step h into Ad (n x n) and Bd (n x 2), row major. */
+void hinf_zoh(double h, double *Ad, double *Bd);
+
+#endif
