@@ -27,38 +27,45 @@ except ImportError:  # pragma: no cover
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
-__all__ = ["FMICallException", "Slave", "STATUS"]
+__all__ = ["FMICallException", "Port", "Slave", "STATUS"]
 
 
-class RealPort:
-    """A fixed list of Real variables of one FMU with preallocated ctypes buffers.
+class Port:
+    """A fixed list of variables of one type of one FMU with preallocated ctypes buffers.
 
     ``get()`` returns a numpy array (a view of the buffer: copy it to keep it), ``set(values)``
     writes; both raise :class:`FMICallException` on an FMI error like fmpy's own calls.
+    ``kind`` is "Real" or "Boolean" (returned as 0/1 integers).
     """
 
-    def __init__(self, slave: Slave, names):
-        from ctypes import c_double, c_uint
+    def __init__(self, slave: Slave, names, kind: str = "Real"):
+        from ctypes import c_double, c_int, c_uint
 
         import numpy as np
 
         self.names = list(names)
         n = len(self.names)
+        vrs = [slave.vr(x) for x in self.names]  # KeyError names an unknown variable
+        for x in self.names:
+            if slave.vars[x].type != kind:
+                raise TypeError(f"{x} is a {slave.vars[x].type}, not a {kind}")
+        ctype = {"Real": c_double, "Boolean": c_int}[kind]
         self._slave = slave
-        self._vr = (c_uint * n)(*[slave.vr(x) for x in self.names])
-        self._buf = (c_double * n)()
+        self._vr = (c_uint * n)(*vrs)
+        self._buf = (ctype * n)()
         self._n = n
         self.values = np.ctypeslib.as_array(self._buf)
+        fmu = slave.fmu
+        self._get = getattr(fmu, f"fmi2Get{kind}")
+        self._set = getattr(fmu, f"fmi2Set{kind}")
 
     def get(self):
-        s = self._slave
-        s.fmu.fmi2GetReal(s.fmu.component, self._vr, self._n, self._buf)
+        self._get(self._slave.fmu.component, self._vr, self._n, self._buf)
         return self.values
 
     def set(self, values) -> None:
-        s = self._slave
         self.values[:] = values
-        s.fmu.fmi2SetReal(s.fmu.component, self._vr, self._n, self._buf)
+        self._set(self._slave.fmu.component, self._vr, self._n, self._buf)
 
 
 class Slave:
@@ -144,9 +151,13 @@ class Slave:
     def get_reals(self, names) -> list[float]:
         return self.fmu.getReal([self.vr(n) for n in names])
 
-    def real_port(self, names) -> RealPort:
+    def real_port(self, names) -> Port:
         """Preallocated fast access to a fixed list of Real variables (hot loops)."""
-        return RealPort(self, names)
+        return Port(self, names, "Real")
+
+    def bool_port(self, names) -> Port:
+        """Preallocated fast access to a fixed list of Boolean variables (hot loops)."""
+        return Port(self, names, "Boolean")
 
     def get(self, name: str):
         v = self.vars[name]

@@ -3,7 +3,8 @@
 Rotor ``Fz_4c``/``Fz_4s`` -> controller inputs; controller ``eta_4c``/``eta_4s`` -> rotor flap
 inputs; both stepped at one fixed communication step, time kept as t_k = t0 + k h (no drift),
 the controller engaging at its ``engage_time``.  Both FMUs are always terminated and freed.
-Every signal is logged to a CSV (written as the run goes, so a failed run keeps what it had)
+Every signal is logged to a CSV, written as the run goes by a helper process
+(:mod:`cosim.csvlog`, so formatting runs on the other core and a failed run keeps what it had),
 with a JSON sidecar of the run's metadata.
 """
 
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.csvlog import CsvLog
 from cosim.fmi_host import FMICallException, Slave
 from fmu_rotor.trim import KNOT
 
@@ -116,27 +118,26 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
         ctrl_out = ctrl.real_port(["eta_4c", "eta_4s"])
         ctrl_in = ctrl.real_port(["Fz_4c", "Fz_4s"])
         rotor_in = rotor.real_port(["eta_4c", "eta_4s"])
-        ctrl_bool_vr = [ctrl.vr("saturated"), ctrl.vr("engaged")]
-        fh = None
+        ctrl_flags = ctrl.bool_port(["saturated", "engaged"])
+        csv = None
         written = 0
         if log_path is not None:
             log_path.parent.mkdir(parents=True, exist_ok=True)
-            fh = log_path.open("w")
-            fh.write(",".join(["time"] + names + ["controller." + c for c in CONTROLLER_OUTPUTS])
-                     + "\n")
+            csv = CsvLog(log_path, ["time"] + names
+                         + ["controller." + c for c in CONTROLLER_OUTPUTS])
             _write_meta(log_path, meta)
 
         def record(k, eta=None):
             data[k, 1:1 + nr] = rotor_out.get()
             data[k, 1 + nr:3 + nr] = ctrl_out.get() if eta is None else eta
-            data[k, 3 + nr:] = ctrl.fmu.getBoolean(ctrl_bool_vr)
+            data[k, 3 + nr:] = ctrl_flags.get()
 
         def flush(upto):
             nonlocal written
-            if fh is not None and upto > written:
-                rows = data[written:upto:log_every] if log_every == 1 else \
-                    data[[i for i in range(written, upto) if i % log_every == 0]]
-                np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
+            if csv is not None and upto > written:
+                first = written + (-written) % log_every  # next multiple of log_every
+                csv.write(data[first:upto:log_every])
+                csv.flush()
                 written = upto
 
         every = max(1, n // 20)
@@ -162,9 +163,9 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
             data = data[:int(round(exc.time / h)) + 1]
             raise
         finally:
-            if fh is not None:
+            if csv is not None:
                 flush(data.shape[0])
-                fh.close()
+                csv.close()
                 meta["finished"] = _time.strftime("%Y-%m-%dT%H:%M:%S%z")
                 _write_meta(log_path, meta)
     log = {name: data[:, 1 + i] for i, name in enumerate(names)}
