@@ -16,7 +16,7 @@ from cosim.fmi_host import FMICallException, Slave
 from fmu_rotor.model import RotorModel
 from fmu_rotor.trim import KNOT
 
-STEP = 8 * RotorModel().dt  # the FMU's default communication step
+STEP = 8 * RotorModel().dt  # 1/8 revolution: twice the default step, for shorter tests
 
 
 def _md(fmu):
@@ -54,7 +54,7 @@ def test_model_description_units_and_descriptions(rotor_fmu):
     cs = root.find("CoSimulation")
     assert cs.get("canGetAndSetFMUstate") == "true" and cs.get("canSerializeFMUstate") == "true"
     de = root.find("DefaultExperiment")
-    assert float(de.get("stepSize")) == pytest.approx(STEP)
+    assert float(de.get("stepSize")) == pytest.approx(STEP / 2)  # 1/16 rev, as the master
 
 
 def test_outputs_valid_after_initialisation(rotor_fmu, trims):

@@ -209,8 +209,9 @@ class EC145Rotor(Fmi2Slave):
                         initial=I.calculated, getter=lambda: self.flap_saturated)
         n = _model.DEFAULT_STEPS_PER_REV
         period = 2 * math.pi / _params.RotorParams().omega_rad_s
+        # 1/16 revolution, the master's step: 4 samples per 4/rev period
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0,
-                                                    step_size=8 * period / n)
+                                                    step_size=4 * period / n)
         # ------------------------------------------------------------ internal state
         self._t_start = 0.0
         self._t_now = 0.0
