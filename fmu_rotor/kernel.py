@@ -183,22 +183,22 @@ def _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K):
 
 
 @njit(cache=True, fastmath=True)
-def _geometry(psi, beta, zeta, theta, u, K):
+def _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K):
     """Frames and hinge points of one blade in its hub frame H, and the prescribed inputs.
+
+    ``cps``, ``sps``: cos and sin of the blade's azimuth psi; ``c4``, ``s4``: of 4 psi.
 
     Returns g1, g2, g3 (flap, lag and pitch axes; g3 is also the span axis), ex, ez (chord and
     normal axes), PF, PL, PP (flap hinge, lag hinge, pitch bearing), Theta, vartheta',
     vartheta'', eta, eta', eta'', cos psi, sin psi.
     """
     om = K[OM_]
-    cps, sps = math.cos(psi), math.sin(psi)
     # swashplate pitch and its time derivatives (constant harmonic inputs)
     vth = u[0] + u[1] * cps + u[2] * sps
     vth_d = om * (-u[1] * sps + u[2] * cps)
     vth_dd = -om * om * (u[1] * cps + u[2] * sps)
     Th = theta + vth
     # flap deflection of this blade and its derivatives
-    c4, s4 = math.cos(4.0 * psi), math.sin(4.0 * psi)
     eta = u[3] * c4 + u[4] * s4
     eta_d = 4.0 * om * (-u[3] * s4 + u[4] * c4)
     eta_dd = -16.0 * om * om * eta
@@ -308,7 +308,8 @@ def blade_span_loads(psi, beta, zeta, theta, bd, zd, thd, u, op, K, glx, glw, sp
     (nodes and weights on [-1, 1]) on every piece of the span.  Returns
     (Q_beta, Q_zeta, Q_theta, Fx_H, Fy_H, Fz_H, Mx_H, My_H, Mz_H).
     """
-    geo = _geometry(psi, beta, zeta, theta, u, K)
+    geo = _geometry(math.cos(psi), math.sin(psi), math.cos(4.0 * psi), math.sin(4.0 * psi),
+                    beta, zeta, theta, u, K)
     g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps = geo
     Thd = thd + vth_d
     w_rel = _axpy(bd, g1, _axpy(zd, g2, _scale(Thd, g3)))
@@ -341,8 +342,17 @@ def blade_eval(psi, beta, zeta, theta, bd, zd, thd, u, op, K):
         beta'', zeta'', theta''; force on the hub (S frame, 3); moment on the hub about the hub
         centre (S frame, 3); vertical aerodynamic force; eta; Theta.
     """
+    return blade_eval_trig(math.cos(psi), math.sin(psi), math.cos(4.0 * psi),
+                           math.sin(4.0 * psi), beta, zeta, theta, bd, zd, thd, u, op, K)
+
+
+@njit(cache=True, fastmath=True)
+def blade_eval_trig(cps, sps, c4, s4, beta, zeta, theta, bd, zd, thd, u, op, K):
+    """:func:`blade_eval` with the azimuth given by cos/sin of psi and of 4 psi (the four
+    blades share 4 psi and their psi differ by quarter turns: :func:`rotor_eval` computes the
+    trigonometric functions once per evaluation)."""
     om = K[OM_]
-    geo = _geometry(psi, beta, zeta, theta, u, K)
+    geo = _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
     g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps = geo
     Thd = thd + vth_d
     Wz = (0.0, 0.0, om)
@@ -430,10 +440,14 @@ def rotor_eval(t, x, u, op, K, xdot, loads):
     om = K[OM_]
     for i in range(N_LOADS):
         loads[i] = 0.0
+    psi0 = om * t
+    c, s = math.cos(psi0), math.sin(psi0)
+    c4, s4 = math.cos(4.0 * psi0), math.sin(4.0 * psi0)  # 4 psi_i = 4 psi_0 + 2 pi i
     for i in range(4):
-        psi = om * t + 0.5 * math.pi * i
         j = 6 * i
-        out = blade_eval(psi, x[j], x[j + 1], x[j + 2], x[j + 3], x[j + 4], x[j + 5], u, op, K)
+        out = blade_eval_trig(c, s, c4, s4, x[j], x[j + 1], x[j + 2], x[j + 3], x[j + 4],
+                              x[j + 5], u, op, K)
+        c, s = -s, c  # psi_(i+1) = psi_i + pi / 2
         xdot[j] = x[j + 3]
         xdot[j + 1] = x[j + 4]
         xdot[j + 2] = x[j + 5]
@@ -535,21 +549,27 @@ def gather_packed(y, loads, x, win, c4, s4, w, k_now, idx):
             y[idx[2, i]] = x[idx[3, i]]
     L = win.shape[0]
     N = c4.shape[0]
-    for c in range(win.shape[1]):
-        sc = 0.0
-        ss = 0.0
-        sm = 0.0
-        for a in range(L):
-            k = k_now - a
-            r = k % L
-            j = k % N
-            f = w[a] * win[r, c]
-            sc += c4[j] * f
-            ss += s4[j] * f
-            sm += f
+    nc = win.shape[1]
+    sc = np.zeros(nc)
+    ss = np.zeros(nc)
+    sm = np.zeros(nc)
+    r = k_now % L  # window row and table index of grid sample k_now - a, walked down
+    j = k_now % N
+    for a in range(L):
+        wa = w[a]
+        wc = wa * c4[j]
+        ws = wa * s4[j]
+        for c in range(nc):
+            f = win[r, c]
+            sc[c] += wc * f
+            ss[c] += ws * f
+            sm[c] += wa * f
+        r = r - 1 if r > 0 else L - 1
+        j = j - 1 if j > 0 else N - 1
+    for c in range(nc):
         if idx[4, c] >= 0:
-            y[idx[4, c]] = 2.0 * sc
+            y[idx[4, c]] = 2.0 * sc[c]
         if idx[5, c] >= 0:
-            y[idx[5, c]] = 2.0 * ss
+            y[idx[5, c]] = 2.0 * ss[c]
         if idx[6, c] >= 0:
-            y[idx[6, c]] = sm
+            y[idx[6, c]] = sm[c]
