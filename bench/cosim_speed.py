@@ -31,7 +31,7 @@ def closed_loop() -> float:
     run_closed_loop(rotor, ctrl, 100.0, 0.1)  # warm caches
     best = load = float("inf")
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(3):
+        for _ in range(5):
             t0 = time.perf_counter()
             run_closed_loop(rotor, ctrl, 100.0, 0.0)
             load = min(load, time.perf_counter() - t0)
@@ -39,7 +39,7 @@ def closed_loop() -> float:
             run_closed_loop(rotor, ctrl, 100.0, 20.0, log_path=Path(tmp) / "run.csv")
             best = min(best, time.perf_counter() - t0)
     rtf = 20.0 / (best - load)
-    print(f"closed loop 20 s at 100 kt, best of 3: {best:.2f} s incl. load+init {load:.2f} s")
+    print(f"closed loop 20 s at 100 kt, best of 5: {best:.2f} s incl. load+init {load:.2f} s")
     print(f"target 100x: measured/target = {rtf / 100:.2f}")
     print(f"real-time factor of the stepping: {rtf:.0f}x")
     return rtf

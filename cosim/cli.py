@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -544,7 +545,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except (RuntimeError, FileNotFoundError, ValueError) as exc:
+        if os.environ.get("OBC_TRACEBACK"):
+            raise
+        print(f"obc {args.command}: error: {exc}\n(set OBC_TRACEBACK=1 for the traceback)",
+              file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -184,7 +184,7 @@ def build_fmus(dest_dir: Path, trim_path: Path | None = None,
         cmd += ["--plants", str(Path(plants_path).resolve())]
     res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if res.returncode != 0:
-        raise RuntimeError(f"FMU build failed:\n{res.stdout}\n{res.stderr}")
+        raise RuntimeError(f"FMU build failed: {res.stderr.strip() or res.stdout.strip()}")
     return [Path(line) for line in res.stdout.split() if line.endswith(".fmu")]
 
 
@@ -196,11 +196,15 @@ def main(argv=None) -> int:
                     "controller FMU")
     ap.add_argument("--plants", default=None, help="plants.json: also build the HHC FMU")
     args = ap.parse_args(argv)
-    paths = [build_rotor_fmu(Path(args.dest), Path(args.trim) if args.trim else None)]
-    if args.controller:
-        paths.append(build_controller_fmu(Path(args.dest), Path(args.controller)))
-    if args.plants:
-        paths.append(build_hhc_fmu(Path(args.dest), Path(args.plants)))
+    try:
+        paths = [build_rotor_fmu(Path(args.dest), Path(args.trim) if args.trim else None)]
+        if args.controller:
+            paths.append(build_controller_fmu(Path(args.dest), Path(args.controller)))
+        if args.plants:
+            paths.append(build_hhc_fmu(Path(args.dest), Path(args.plants)))
+    except (RuntimeError, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     for p in paths:
         print(p)
     return 0

@@ -109,3 +109,25 @@ def test_failing_controller_keeps_partial_log(rotor_fmu, tmp_path):
     assert 0.25 < data[-1, 0] <= 0.31 and np.all(np.isfinite(data[:, names.index("Fz")]))
     meta = json.loads(log.with_suffix(".json").read_text())
     assert meta["status"].startswith("failed") and meta["rotor_guid"]
+
+
+def test_cli_reports_errors_in_one_line(monkeypatch, capsys):
+    import cosim.cli as cli
+
+    def boom(args):
+        raise RuntimeError("FMU build failed: no C compiler found")
+
+    monkeypatch.setattr(cli, "cmd_trim", boom)
+    monkeypatch.delenv("OBC_TRACEBACK", raising=False)
+    assert cli.main(["trim"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("obc trim: error: FMU build failed: no C compiler found")
+    assert "Traceback" not in err
+
+
+def test_missing_c_compiler_is_named(monkeypatch, tmp_path):
+    from cosim.cfmu import compile_binary
+
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(RuntimeError, match="no C compiler found .*apt-get install gcc"):
+        compile_binary(tmp_path, tmp_path / "x.so")

@@ -195,9 +195,10 @@ def fmi_headers_dir() -> Path:
 def compile_binary(sources_dir: Path, out: Path) -> None:
     """Compile the FMU's sources into the shared library ``out`` with ``$CC`` or ``cc``."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise RuntimeError("no C compiler found (set CC, or install gcc: apt-get install gcc); "
-                           "it is needed to build HinfController.fmu")
+    if not cc or not shutil.which(cc):
+        raise RuntimeError(f"no C compiler found ({'CC=' + cc if cc else 'no cc or gcc on PATH'}"
+                           "); HinfController.fmu is C: install one (Debian: apt-get install "
+                           "gcc) or point CC at it")
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall",
            "-Wextra", f"-I{sources_dir}", f"-I{fmi_headers_dir()}",
