@@ -321,3 +321,43 @@ def test_controller_fmu_rebuilds_from_its_sources(controller_fmu, tmp_path):
     assert validate_fmu(str(rebuilt)) == []
     assert _fmpy_reference(rebuilt, engage_time=0.05) == \
         _fmpy_reference(controller_fmu, engage_time=0.05)
+
+
+def test_controller_fmu_in_fmpy_simulate_fmu(controller_fmu):
+    """fmpy's own master (simulate_fmu, inputs from a table) gives the same samples as ours."""
+    from fmpy import simulate_fmu
+
+    n = 40
+    t = H * np.arange(n + 1)
+    table = np.array([(ti, 100.0 + 50.0 * math.sin(ti), -20.0) for ti in t],
+                     dtype=[("time", float), ("Fz_4c", float), ("Fz_4s", float)])
+    res = simulate_fmu(str(controller_fmu), start_time=0.0, stop_time=n * H, step_size=H,
+                       output_interval=H, start_values={"engage_time": 0.0}, input=table,
+                       output=["eta_4c", "eta_4s", "engaged"])
+    with Slave(controller_fmu, "ours") as s:
+        s.initialize(engage_time=0.0)
+        ours = [s.get_reals(["eta_4c", "eta_4s"])]
+        for k in range(n):
+            s.set(Fz_4c=table["Fz_4c"][k], Fz_4s=table["Fz_4s"][k])
+            s.step(k * H, H)
+            ours.append(s.get_reals(["eta_4c", "eta_4s"]))
+    ours = np.array(ours)
+    np.testing.assert_allclose(res["eta_4c"], ours[:, 0], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(res["eta_4s"], ours[:, 1], rtol=1e-12, atol=1e-18)
+    assert res["engaged"][-1] and np.abs(ours[-1]).max() > 0
+
+
+def test_controller_fmu_reset_starts_afresh(controller_fmu):
+    def run(s):
+        s.initialize(engage_time=0.0, flap_limit=0.01)
+        for k in range(10):
+            s.set(Fz_4c=300.0, Fz_4s=10.0 * k)
+            s.step(k * H, H)
+        return s.get_reals(["eta_4c", "eta_4s"]), s.get("flap_limit")
+
+    with Slave(controller_fmu, "reset") as s:
+        first = run(s)
+        s.fmu.reset()
+        assert s.get("flap_limit") == pytest.approx(math.radians(2.0))  # start value again
+        assert s.get_reals(["eta_4c", "eta_4s"]) == [0.0, 0.0]
+        assert run(s) == first
