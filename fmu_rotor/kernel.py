@@ -151,8 +151,8 @@ def _imul(Ib, dI, e, v):
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K):
-    """Quasi-steady section loads per unit span in the blade frame P.
+def _section_loads(r, wx, wz, K):
+    """Quasi-steady section loads per unit span in the blade frame P, flap neutral.
 
     ``wx``/``wz``: air velocity relative to the section, chordwise (aft) and normal (up).
     Returns (Fx, Fz, My): chordwise force (aft), normal force (up), pitching moment about
@@ -168,18 +168,28 @@ def _section_loads(r, wx, wz, eta, eta_d, eta_dd, in_flap, K):
     tau = K[TW_] * (r / K[R_] - 0.75)
     wzt = wz + tau * wx  # first order in the twist angle
     fz = q * (a + K[CD0_]) * ax * wzt
-    fx = q * (K[CD0_] * ax * wx + (K[CD2_] - a) * sg * wzt * wzt)
+    fx = q * (K[CD0_] * ax * wx + (K[CD2_] - a) * sg * wzt * wzt) - tau * fz
     my = q * c * K[CM0_] * ax * wx
-    if in_flap:
-        b = 0.5 * c
-        # circulatory part: normal to the flow (tilted by the inflow angle)
-        fz += q * (K[FL_CL_] * eta * ax * wx + K[FL_T11_] * b * eta_d * ax)
-        fx -= q * (K[FL_CL_] * eta * ax * wzt + K[FL_T11_] * b * eta_d * sg * wzt)
-        # non-circulatory part: normal to the chord
-        fz += q * (-K[FL_T4_] * b * eta_d * ax - K[FL_T1_] * b * b * eta_dd)
-        my += q * c * K[FL_CM_] * eta * ax * wx
-    fx -= tau * fz
     return fx, fz, my
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _flap_increment(r, wx, wz, eta, eta_d, eta_dd, K):
+    """What the flap adds to :func:`_section_loads` on the flap span (Theodorsen)."""
+    c = K[CH_]
+    q = 0.5 * K[RHO_] * c
+    sg = 1.0 if wx >= 0.0 else -1.0
+    ax = abs(wx)
+    tau = K[TW_] * (r / K[R_] - 0.75)
+    wzt = wz + tau * wx
+    b = 0.5 * c
+    # circulatory part: normal to the flow (tilted by the inflow angle)
+    fz = q * (K[FL_CL_] * eta * ax * wx + K[FL_T11_] * b * eta_d * ax)
+    fx = -q * (K[FL_CL_] * eta * ax * wzt + K[FL_T11_] * b * eta_d * sg * wzt)
+    # non-circulatory part: normal to the chord
+    fz += q * (-K[FL_T4_] * b * eta_d * ax - K[FL_T1_] * b * b * eta_dd)
+    my = q * c * K[FL_CM_] * eta * ax * wx
+    return fx - tau * fz, fz, my
 
 
 @njit(cache=True, fastmath=True)
@@ -225,9 +235,10 @@ def _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot, et
                 op, K, glx, glw, ngl, split):
     """Aerodynamic generalised forces and resultant loads of one blade.
 
-    Integrates the section loads over [e_air, R1], [R1, R2] (flap) and [R2, R] with the
-    ``ngl``-point rule ``glx``/``glw`` on [-1, 1]; with ``split`` each piece is cut where the
-    chordwise velocity changes sign (reverse flow), so the integrand is a polynomial on each part.
+    Integrates the flap-neutral section loads over [e_air, R] and the flap's increment over
+    [R1, R2] with the ``ngl``-point rule ``glx``/``glw`` on [-1, 1]; with ``split`` each piece is
+    cut where the chordwise velocity changes sign (reverse flow), so the integrand is a
+    polynomial on each part.
 
     Returns
     -------
@@ -258,17 +269,14 @@ def _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot, et
     srfx = 0.0
     srfz = 0.0
     smy = 0.0
-    # span pieces: [e_air, R1], [R1, R2] (flap), [R2, R]; each split where wx changes sign
-    bounds = (K[EA_], K[R1_], K[R2_], K[R_])
-    for seg in range(3):
-        ra = bounds[seg]
-        rb = bounds[seg + 1]
-        in_flap = seg == 1
-        rs = ra
-        if split and wx1 != 0.0:
-            rstar = -wx0 / wx1
-            if ra < rstar < rb:
-                rs = rstar
+    # The flap-neutral loads act on [e_air, R], the flap's increment on [R1, R2]; each piece is
+    # split where wx changes sign, so that every integrand is a polynomial (exact quadrature).
+    rstar = -wx0 / wx1 if (split and wx1 != 0.0) else -1.0
+    for part in range(2):
+        in_flap = part == 1
+        ra = K[R1_] if in_flap else K[EA_]
+        rb = K[R2_] if in_flap else K[R_]
+        rs = rstar if ra < rstar < rb else ra
         npiece = 2 if rs > ra else 1
         for piece in range(npiece):
             if npiece == 1:
@@ -282,8 +290,11 @@ def _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot, et
             for k in range(ngl):
                 r = mid + half * glx[k]
                 wgt = half * glw[k]
-                fx, fz, my = _section_loads(r, wx0 + r * wx1, wz0 + r * wz1, eta, eta_d, eta_dd,
-                                            in_flap, K)
+                if in_flap:
+                    fx, fz, my = _flap_increment(r, wx0 + r * wx1, wz0 + r * wz1, eta, eta_d,
+                                                 eta_dd, K)
+                else:
+                    fx, fz, my = _section_loads(r, wx0 + r * wx1, wz0 + r * wz1, K)
                 sfx += wgt * fx
                 sfz += wgt * fz
                 srfx += wgt * r * fx

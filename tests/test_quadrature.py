@@ -56,15 +56,16 @@ def test_reverse_flow_split_against_fine_composite_rule():
     """Against a fine composite rule that knows nothing of the reverse-flow split.
 
     At psi = 270 deg and 100 kt the reverse-flow circle (r < mu R = 1.28 m) crosses the
-    root cut-out at 0.8 m, so the integrand has a kink.  A 20 000-panel composite 2-point rule
-    without splitting converges to the split result; its error from the kink is O(h^2), below
-    1e-7 relative here.  Without the split the kernel's 2-point rule would be off by more.
+    root cut-out at 0.8 m, so the integrand has a kink.  A 40 000-panel composite 2-point rule
+    without splitting converges to the split result; its error from the kink is O(h^2) (h = 0.15
+    mm on the 6 m flap-neutral piece), below 1e-7 relative here (1.4e-7 with 20 000 panels).
+    Without the split the kernel's 2-point rule would be off by more.
     """
     K = kernel.kernel_constants(RotorParams())
     psi, s6, u, op = next(_cases())
     exact = _loads(K, psi, s6, u, op, GL2, split=True)
     nodes, weights = GL2
-    n = 20000
+    n = 40000
     x = ((np.arange(n)[:, None] * 2 + 1 + nodes[None, :]) / n - 1).ravel()
     w = np.repeat(weights[None, :] / n, n, axis=0).ravel()
     # a composite rule on [-1, 1] applied per span piece, still without the split
