@@ -68,6 +68,20 @@ class Port:
         self._set(self._slave.fmu.component, self._vr, self._n, self._buf)
 
 
+def _preload_numba() -> None:
+    """Import numba in the host before a pythonfmu FMU that uses it is loaded.
+
+    Measured here: when numba is first imported (and compiles) inside an FMU call, the Python
+    host aborted at exit ("corrupted double-linked list") in 3 of 8 cold loads of the rotor FMU;
+    with numba imported by the host first, 0 of 18.  The FMU's results were complete either way;
+    the crash is in process teardown (pythonfmu's C++ layer and llvmlite), not in our code.
+    """
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # an FMU that needs it will say so itself
+        pass
+
+
 class Slave:
     """One co-simulation FMU instance.
 
@@ -89,7 +103,10 @@ class Slave:
         self.unzip_dir = Path(extract(str(self.path), unzipdir=None if unzip_dir is None
                                       else str(unzip_dir)))
         self.vars = {v.name: v for v in self.md.modelVariables}
+        if (self.md.generationTool or "").startswith("PythonFMU"):
+            _preload_numba()
         self.messages: list[tuple[str, str, str]] = []
+        self._ports: dict[tuple, Port] = {}
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         cb = fmi2CallbackFunctions()
         cb.logger = self._logger
@@ -145,11 +162,22 @@ class Slave:
             else:
                 raise TypeError(f"{name}: unsupported type {v.type}")
 
+    def _port(self, names) -> Port:
+        key = tuple(names)
+        port = self._ports.get(key)
+        if port is None:
+            if len(self._ports) > 32:  # a caller that asks for ever new lists
+                self._ports.clear()
+            port = self._ports[key] = Port(self, key, "Real")
+        return port
+
     def set_reals(self, names, values) -> None:
-        self.fmu.setReal([self.vr(n) for n in names], [float(x) for x in values])
+        """Set Real variables by name (through a cached :class:`Port` per list of names)."""
+        self._port(names).set([float(x) for x in values])
 
     def get_reals(self, names) -> list[float]:
-        return self.fmu.getReal([self.vr(n) for n in names])
+        """Real variables by name (through a cached :class:`Port` per list of names)."""
+        return self._port(names).get().tolist()
 
     def real_port(self, names) -> Port:
         """Preallocated fast access to a fixed list of Real variables (hot loops)."""

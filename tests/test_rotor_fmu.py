@@ -314,3 +314,21 @@ def test_communication_point_must_continue_the_last_step(rotor_fmu):
             s.step(5 * STEP, STEP)  # skips time
         assert any("does not continue" in m for m in s.messages_at_least("error"))
         s.step(STEP, STEP)  # the right point is still accepted
+
+
+def test_host_preloads_numba_for_pythonfmu_fmus_only(rotor_fmu, controller_fmu, monkeypatch):
+    """The workaround of docs/fmu.md (abort at exit after a cold load) applies to pythonfmu FMUs
+    and not to the C controller FMU; get_reals/set_reals reuse one buffer per list of names."""
+    import cosim.fmi_host as host
+
+    calls = []
+    monkeypatch.setattr(host, "_preload_numba", lambda: calls.append(1))
+    with Slave(controller_fmu, "c") as c:
+        c.initialize()
+        c.set_reals(["Fz_4c", "Fz_4s"], [1.0, 2.0])
+        assert c.get_reals(["Fz_4s", "Fz_4c"]) == [2.0, 1.0]
+        assert c.get_reals(["Fz_4c"]) == [1.0] and len(c._ports) == 3
+    assert calls == []
+    with Slave(rotor_fmu, "r"):
+        pass
+    assert calls == [1]
