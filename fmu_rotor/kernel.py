@@ -151,6 +151,14 @@ def _imul(Ib, dI, e, v):
 
 
 @njit(cache=True, fastmath=True, inline="always")
+def _section_flow(r, wx, wz, K):
+    """Dynamic pressure per unit span and velocity over the chord q = rho c / 2, sign(wx),
+    |wx|, local twist tau at r and the twisted normal velocity wz + tau wx (first order)."""
+    tau = K[TW_] * (r / K[R_] - 0.75)
+    return (0.5 * K[RHO_] * K[CH_], 1.0 if wx >= 0.0 else -1.0, abs(wx), tau, wz + tau * wx)
+
+
+@njit(cache=True, fastmath=True, inline="always")
 def _section_loads(r, wx, wz, K):
     """Quasi-steady section loads per unit span in the blade frame P, flap neutral.
 
@@ -162,11 +170,7 @@ def _section_loads(r, wx, wz, K):
     """
     c = K[CH_]
     a = K[A_]
-    q = 0.5 * K[RHO_] * c
-    sg = 1.0 if wx >= 0.0 else -1.0
-    ax = abs(wx)
-    tau = K[TW_] * (r / K[R_] - 0.75)
-    wzt = wz + tau * wx  # first order in the twist angle
+    q, sg, ax, tau, wzt = _section_flow(r, wx, wz, K)
     fz = q * (a + K[CD0_]) * ax * wzt
     fx = q * (K[CD0_] * ax * wx + (K[CD2_] - a) * sg * wzt * wzt) - tau * fz
     my = q * c * K[CM0_] * ax * wx
@@ -177,11 +181,7 @@ def _section_loads(r, wx, wz, K):
 def _flap_increment(r, wx, wz, eta, eta_d, eta_dd, K):
     """What the flap adds to :func:`_section_loads` on the flap span (Theodorsen)."""
     c = K[CH_]
-    q = 0.5 * K[RHO_] * c
-    sg = 1.0 if wx >= 0.0 else -1.0
-    ax = abs(wx)
-    tau = K[TW_] * (r / K[R_] - 0.75)
-    wzt = wz + tau * wx
+    q, sg, ax, tau, wzt = _section_flow(r, wx, wz, K)
     b = 0.5 * c
     # circulatory part: normal to the flow (tilted by the inflow angle)
     fz = q * (K[FL_CL_] * eta * ax * wx + K[FL_T11_] * b * eta_d * ax)
@@ -200,7 +200,7 @@ def _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K):
 
     Returns g1, g2, g3 (flap, lag and pitch axes; g3 is also the span axis), ex, ez (chord and
     normal axes), PF, PL, PP (flap hinge, lag hinge, pitch bearing), Theta, vartheta',
-    vartheta'', eta, eta', eta'', cos psi, sin psi.
+    vartheta'', eta, eta', eta''.
     """
     om = K[OM_]
     # swashplate pitch and its time derivatives (constant harmonic inputs)
@@ -227,7 +227,7 @@ def _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K):
     PF = (0.0, K[EB_], 0.0)
     PL = (0.0, K[EB_] + d1 * cb, d1 * sb)
     PP = _axpy(d2, g3, PL)
-    return (g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps)
+    return (g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd)
 
 
 @njit(cache=True, fastmath=True)
@@ -319,9 +319,9 @@ def blade_span_loads(psi, beta, zeta, theta, bd, zd, thd, u, op, K, glx, glw, sp
     (nodes and weights on [-1, 1]) on every piece of the span.  Returns
     (Q_beta, Q_zeta, Q_theta, Fx_H, Fy_H, Fz_H, Mx_H, My_H, Mz_H).
     """
-    geo = _geometry(math.cos(psi), math.sin(psi), math.cos(4.0 * psi), math.sin(4.0 * psi),
-                    beta, zeta, theta, u, K)
-    g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps = geo
+    cps, sps = math.cos(psi), math.sin(psi)
+    geo = _geometry(cps, sps, math.cos(4.0 * psi), math.sin(4.0 * psi), beta, zeta, theta, u, K)
+    g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd = geo
     Thd = thd + vth_d
     w_rel = _axpy(bd, g1, _axpy(zd, g2, _scale(Thd, g3)))
     w_tot = _add(w_rel, (0.0, 0.0, K[OM_]))
@@ -364,7 +364,7 @@ def blade_eval_trig(cps, sps, c4, s4, beta, zeta, theta, bd, zd, thd, u, op, K):
     trigonometric functions once per evaluation)."""
     om = K[OM_]
     geo = _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
-    g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd, cps, sps = geo
+    g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd = geo
     Thd = thd + vth_d
     Wz = (0.0, 0.0, om)
     w_rel = _axpy(bd, g1, _axpy(zd, g2, _scale(Thd, g3)))
