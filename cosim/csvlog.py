@@ -39,9 +39,10 @@ class CsvLog:
             stdin=subprocess.PIPE, stderr=subprocess.PIPE, cwd=Path(__file__).parents[1])
         _widen_pipe(self._proc.stdin)
 
-    def _send(self, data: bytes) -> None:
+    def _pipe(self, call, *args) -> None:
+        """``call(*args)`` on the pipe to the helper; a dead helper becomes a RuntimeError."""
         try:
-            self._proc.stdin.write(data)
+            call(*args)
         except (BrokenPipeError, OSError) as exc:
             self._proc.wait()
             raise RuntimeError(f"CSV writer for {self.path} stopped: "
@@ -55,12 +56,11 @@ class CsvLog:
         if rows.ndim != 2 or rows.shape[1] != self.ncols:
             raise ValueError(f"rows must have shape (k, {self.ncols}), got {rows.shape}")
         if rows.size:
-            self._send(rows.tobytes())
+            self._pipe(self._proc.stdin.write, rows.tobytes())
 
     def flush(self) -> None:
         """Hand everything written so far to the helper."""
-        self._send(b"")
-        self._proc.stdin.flush()
+        self._pipe(self._proc.stdin.flush)
 
     def close(self) -> None:
         """Wait until the helper has written everything; raises if it failed."""

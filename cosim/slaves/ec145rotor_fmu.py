@@ -88,9 +88,8 @@ class EC145Rotor(Fmi2Slave):
                 ("theta_0", "swashplate collective pitch (start: trim of the chosen airspeed)"),
                 ("theta_1c", "swashplate lateral cyclic, theta_1c cos psi (start: trim)"),
                 ("theta_1s", "swashplate longitudinal cyclic, theta_1s sin psi (start: trim)")):
-            fmi.add_real(self, name, causality=C.input, variability=V.continuous, unit="rad",
-                         display_unit="deg", description=desc, getter=fmi.getter(self, name),
-                         setter=fmi.finite_setter(self, name, fmi.store(self, name)))
+            fmi.add_attribute_real(self, name, causality=C.input, variability=V.continuous,
+                                   unit="rad", display_unit="deg", description=desc)
         # ------------------------------------------------------------ parameters
         self.airspeed = DEFAULT_SPEED_KT * KNOT
         self.alpha_shaft = d["alpha_shaft"]
@@ -98,25 +97,20 @@ class EC145Rotor(Fmi2Slave):
         self.flap_limit = DEFAULT_FLAP_LIMIT
         self.steps_per_rev = _model.DEFAULT_STEPS_PER_REV
         self.auto_trim = True
-        fmi.add_real(self, "airspeed", causality=C.parameter, variability=V.fixed, unit="m/s",
-                     display_unit="kn", description="true airspeed V; selects the trim",
-                     getter=fmi.getter(self, "airspeed"),
-                     setter=fmi.finite_setter(self, "airspeed", fmi.store(self, "airspeed")))
-        fmi.add_real(self, "alpha_shaft", causality=C.parameter, variability=V.fixed, unit="rad",
-                     display_unit="deg", description="forward shaft tilt (start: trim; left at "
-                     "its start value it follows the trim of the chosen airspeed)",
-                     getter=fmi.getter(self, "alpha_shaft"),
-                     setter=fmi.finite_setter(self, "alpha_shaft", fmi.store(self, "alpha_shaft")))
-        fmi.add_real(self, "lambda_i", causality=C.parameter, variability=V.fixed, unit="1",
-                     description="uniform induced inflow ratio v_i/(Omega R) (start: Glauert "
-                     "inflow of the trim; follows the trim like alpha_shaft)",
-                     getter=fmi.getter(self, "lambda_i"),
-                     setter=fmi.finite_setter(self, "lambda_i", fmi.store(self, "lambda_i")))
-        fmi.add_real(self, "flap_limit", causality=C.parameter, variability=V.fixed, unit="rad",
-                     display_unit="deg", description="actuator limit of the flap amplitude "
-                     "sqrt(eta_4c^2 + eta_4s^2); larger commands are scaled down and logged",
-                     getter=fmi.getter(self, "flap_limit"),
-                     setter=fmi.finite_setter(self, "flap_limit", fmi.store(self, "flap_limit")))
+        P, F = C.parameter, V.fixed
+        fmi.add_attribute_real(self, "airspeed", causality=P, variability=F, unit="m/s",
+                               display_unit="kn", description="true airspeed V; selects the trim")
+        fmi.add_attribute_real(self, "alpha_shaft", causality=P, variability=F, unit="rad",
+                               display_unit="deg", description="forward shaft tilt (start: trim; "
+                               "left at its start value it follows the trim of the chosen "
+                               "airspeed)")
+        fmi.add_attribute_real(self, "lambda_i", causality=P, variability=F, unit="1",
+                               description="uniform induced inflow ratio v_i/(Omega R) (start: "
+                               "Glauert inflow of the trim; follows the trim like alpha_shaft)")
+        fmi.add_attribute_real(self, "flap_limit", causality=P, variability=F, unit="rad",
+                               display_unit="deg", description="actuator limit of the flap "
+                               "amplitude sqrt(eta_4c^2 + eta_4s^2); larger commands are scaled "
+                               "down and logged")
         fmi.add_integer(self, "steps_per_rev", causality=C.parameter, variability=V.fixed,
                         description="RK4 integration steps per rotor revolution (>= 8)",
                         getter=lambda: self.steps_per_rev,

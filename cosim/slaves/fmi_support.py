@@ -75,6 +75,12 @@ def add_real(slave, name: str, *, causality, description: str, unit: str = "1",
     return var
 
 
+def add_attribute_real(slave, name: str, **kw):
+    """:func:`add_real` of a settable Real kept in ``slave.<name>`` (finite values only)."""
+    return add_real(slave, name, getter=getter(slave, name),
+                    setter=finite_setter(slave, name, store(slave, name)), **kw)
+
+
 def add_integer(slave, name: str, *, causality, description: str, variability=None,
                 initial=None, getter=None, setter=None):
     slave.register_variable(Integer(name, getter=getter, setter=setter,
@@ -229,10 +235,11 @@ def add_controller_interface(slave, descriptions: dict | None = None) -> None:
               "description": doc, "initial": None if ini is None else getattr(Ini, ini)}
         if typ == "Real":
             setattr(slave, name, 0.0 if start is None else float(start))
-            setter = (finite_setter(slave, name, store(slave, name))
-                      if caus in ("input", "parameter") else None)
-            add_real(slave, name, unit=unit or "1", display_unit=disp,
-                     getter=getter(slave, name), setter=setter, **kw)
+            if caus in ("input", "parameter"):
+                add_attribute_real(slave, name, unit=unit or "1", display_unit=disp, **kw)
+            else:
+                add_real(slave, name, unit=unit or "1", display_unit=disp,
+                         getter=getter(slave, name), **kw)
         else:
             setattr(slave, name, bool(start))
             setter = ((lambda n: lambda v: setattr(slave, n, bool(v)))(name)
@@ -253,6 +260,7 @@ def guarded(slave, what: str, func, *args):
 
 
 __all__ = ["CONTROLLER_INTERFACE", "Fmi2Causality", "Fmi2Initial", "Fmi2Status", "Fmi2Variability",
-           "UNITS", "add_boolean", "add_controller_interface", "add_integer", "add_real",
-           "begin_step", "do_step", "exit_initialization_mode", "finite_setter", "fmi_unit",
-           "getter", "guarded", "load_resource_json", "setup_experiment", "store"]
+           "UNITS", "add_attribute_real", "add_boolean", "add_controller_interface",
+           "add_integer", "add_real", "begin_step", "do_step", "exit_initialization_mode",
+           "finite_setter", "fmi_unit", "getter", "guarded", "load_resource_json",
+           "setup_experiment", "store"]

@@ -54,9 +54,8 @@ class HHCController(Fmi2Slave):
                 ("q", "1", None, "output weight: Q = q I (1/N^2)"),
                 ("r", "1", None, "control weight: R = r I (1/rad^2)"),
                 ("forgetting", "1", None, "forgetting factor of the RLS estimate of T")):
-            fmi.add_real(self, name, causality=C.parameter, variability=V.fixed, unit=unit,
-                         display_unit=disp, description=desc, getter=fmi.getter(self, name),
-                         setter=fmi.finite_setter(self, name, fmi.store(self, name)))
+            fmi.add_attribute_real(self, name, causality=C.parameter, variability=V.fixed,
+                                   unit=unit, display_unit=disp, description=desc)
         self.T = T.copy()
         for i in range(2):
             for j in range(2):
