@@ -1,4 +1,9 @@
-"""Identification of the 2x2 4/rev models from step experiments (paper Section 3).
+"""Identification of the 4/rev models from step experiments (paper Section 3).
+
+The paper's 2x2 plant (eta_4c, eta_4s -> Fz_4c, Fz_4s; one 4-pole fit per element,
+:func:`identify`) and the all-loads 10x6 plant (``MIMO_INPUTS`` -> ``MIMO_OUTPUTS``; one common
+4-pole denominator per input column, :func:`identify_mimo`), stored in the same plants.json
+document (top level: the 2x2; key ``mimo``: the 10x6).
 
 Pure numpy/scipy: the experiments come in as arrays (``StepRecord``); ``cosim.experiments``
 produces them from the rotor FMU.
@@ -12,15 +17,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .identification import MimoModel, TFFit, default_starts, fit_tf4, pole_parameters
+from .identification import (
+    ColumnFit,
+    MimoModel,
+    TFFit,
+    default_starts,
+    fit_column,
+    fit_tf4,
+    pole_parameters,
+    realise,
+    t_matrix,
+)
 
 INPUTS = ("eta_4c", "eta_4s")
 OUTPUTS = ("Fz_4c", "Fz_4s")
+#: Inputs of the all-loads plant: flap harmonics 3, 4, 5/rev (rad).
+MIMO_INPUTS = ("eta_3c", "eta_3s", "eta_4c", "eta_4s", "eta_5c", "eta_5s")
+#: Outputs of the all-loads plant: 4/rev cos/sin of Fx, Fy, Fz (eq. 10), Mx, My (N, N.m).
+MIMO_OUTPUTS = ("Fx_4c", "Fx_4s", "Fy_4c", "Fy_4s", "Fz_4c", "Fz_4s",
+                "Mx_4c", "Mx_4s", "My_4c", "My_4s")
 
 
 @dataclass
 class StepRecord:
-    """Step experiments at one speed: ``y[input][output]`` unbiased (N), ``u`` input (rad)."""
+    """Step experiments at one speed: ``y[input][output]`` unbiased (N or N.m), ``u`` the
+    step applied to each input in turn (rad)."""
 
     speed_kt: float
     time: np.ndarray
@@ -59,6 +80,14 @@ def identify(records: list[StepRecord], progress=None) -> list[MimoModel]:
     return models
 
 
+def _data(rec: StepRecord) -> dict:
+    return {"step_rad": rec.amplitude_rad, "step_time_s": rec.t_step,
+            "record_length_s": float(rec.time[-1]),
+            "sample_time_s": rec.sample_time, "samples": int(rec.time.size),
+            "source": "rotor FMU through fmpy, trimmed start, one input at a "
+                      "time, outputs unbiased by their trimmed values"}
+
+
 def plants_json(models: list[MimoModel], records: list[StepRecord]) -> dict:
     """The ``build/plants.json`` document."""
     out = {"description": "2x2 continuous-time models from flap harmonics (eta_4c, eta_4s; rad) "
@@ -70,11 +99,7 @@ def plants_json(models: list[MimoModel], records: list[StepRecord]) -> dict:
         wb, pk = m.bandwidth(), m.peak()
         cond = {"speed_kt": m.speed_kt, "bandwidth_rad_s": wb,
                 "peak_rad_s": pk[0], "peak_N_per_rad": pk[1],
-                "data": {"step_rad": rec.amplitude_rad, "step_time_s": rec.t_step,
-                         "record_length_s": float(rec.time[-1]),
-                         "sample_time_s": rec.sample_time, "samples": int(rec.time.size),
-                         "source": "rotor FMU through fmpy, trimmed start, one input at a "
-                                   "time, outputs unbiased by their trimmed values"},
+                "data": _data(rec),
                 "elements": []}
         for i in range(2):
             for j in range(2):
@@ -98,4 +123,117 @@ def load_models(path) -> list[MimoModel]:
             el[e["row"]][e["col"]] = TFFit(np.array(e["num"]), np.array(e["den"]),
                                            e["fit_percent"], y_hat=np.array([]))
         models.append(MimoModel(c["speed_kt"], el))
+    return models
+
+
+# ---------------------------------------------------------------------- all loads (10 x 6)
+def identify_mimo(records: list[StepRecord], *, inputs=MIMO_INPUTS, outputs=MIMO_OUTPUTS,
+                  weight_floor: float = 1e-3, progress=None) -> list[MimoModel]:
+    """Fit every input column of the p x m plant with one common 4-pole denominator.
+
+    Element [row][col] maps ``inputs[col]`` to ``outputs[row]``.  The starting points of a
+    column are the grid of :func:`~controller.identification.default_starts` plus the poles of
+    the same column at the previous speed and of the columns already fitted at this speed.
+    ``progress(speed_kt, col, column_fit)`` is called after each column.
+    """
+    inputs, outputs = tuple(inputs), tuple(outputs)
+    models = []
+    previous: dict[int, tuple] = {}
+    for rec in records:
+        missing = [(a, b) for a in inputs for b in outputs
+                   if a not in rec.y or b not in rec.y[a]]
+        if missing:
+            raise KeyError(f"{rec.speed_kt:g} kt record lacks {missing[:3]} "
+                           f"({len(missing)} input/output pairs)")
+        Ts = rec.sample_time
+        w_bounds = (2 * math.pi / (rec.time[-1] - rec.t_step), math.pi / (2 * Ts))
+        columns: list[ColumnFit] = []
+        here: list[tuple] = []
+        for j, name in enumerate(inputs):
+            Y = np.column_stack([rec.y[name][o] for o in outputs])
+            warm = ([previous[j]] if j in previous else []) + here[-1:]
+            cf = fit_column(rec.u, Y, Ts, w_bounds=w_bounds, weight_floor=weight_floor,
+                            starts=warm + default_starts(w_bounds))
+            columns.append(cf)
+            previous[j] = pole_parameters(cf.den)
+            here.append(previous[j])
+            if progress is not None:
+                progress(rec.speed_kt, j, cf)
+        cols = [cf.elements() for cf in columns]
+        elements = [[cols[j][i] for j in range(len(inputs))] for i in range(len(outputs))]
+        models.append(MimoModel(rec.speed_kt, elements, channels=(outputs, inputs),
+                                columns=columns))
+    return models
+
+
+def mimo_json(models: list[MimoModel], records: list[StepRecord]) -> dict:
+    """The ``mimo`` entry of ``plants.json``: channels and one condition per speed.
+
+    Elements have the 2x2 schema (row, col, input, output, num, den, fit_percent, dc_gain,
+    poles, damping, time_constants_s) plus ``final_value`` (the recorded step's last sample,
+    N or N.m) and ``relative_size`` (the element's peak-to-peak response over the largest one
+    of the same output: elements near 0 are round-off and their fit is meaningless).
+    ``columns`` summarises each column's common-denominator fit and ``T`` is the quasi-static
+    T-matrix (outputs x inputs, DC gains in N/rad or N.m/rad).
+    """
+    if not models:
+        raise ValueError("no models")
+    outputs, inputs = models[0].channels
+    doc = {"description": f"{len(outputs)}x{len(inputs)} continuous-time models from flap "
+                          "harmonics (rad) to unbiased 4/rev hub-load harmonics (N, N.m), one "
+                          "common 4-pole denominator per input column (output-error fit over "
+                          "all outputs of the column's step), 3 zeros per element. num/den in "
+                          "descending powers of s; realised with 4 states per column.",
+           "channels": {"outputs": list(outputs), "inputs": list(inputs)},
+           "units": {o: ("N.m" if o.startswith("M") else "N") for o in outputs},
+           "conditions": []}
+    for m, rec in zip(models, records):
+        if m.channels != (outputs, inputs):
+            raise ValueError("all models must have the same channels")
+        wb, pk = m.bandwidth(), m.peak()
+        cond = {"speed_kt": m.speed_kt, "bandwidth_rad_s": wb, "peak_rad_s": pk[0],
+                "peak_gain": pk[1], "states": int(realise(m)[0].shape[0]),
+                "data": _data(rec), "elements": [], "columns": []}
+        ptp = np.array([[np.ptp(rec.y[a][o]) for a in inputs] for o in outputs])
+        top = np.max(ptp, axis=1, keepdims=True)
+        rel = np.divide(ptp, top, out=np.zeros_like(ptp), where=top > 0)
+        for i, o in enumerate(outputs):
+            for j, a in enumerate(inputs):
+                d = {"row": i, "col": j, "input": a, "output": o}
+                d.update(m.elements[i][j].to_json())
+                d["final_value"] = float(rec.y[a][o][-1])
+                d["relative_size"] = float(rel[i, j])
+                cond["elements"].append(d)
+        for j, a in enumerate(inputs):
+            if m.columns is not None:
+                summ = m.columns[j].summary()
+            else:
+                fits = [m.elements[i][j].fit_percent for i in range(len(outputs))]
+                summ = {"fit_percent_min": float(min(fits)),
+                        "fit_percent_mean": float(np.mean(fits)),
+                        "worst_row": int(np.argmin(fits))}
+            summ["worst_output"] = outputs[summ["worst_row"]]
+            cond["columns"].append({"col": j, "input": a, **summ})
+        cond["T"] = t_matrix(m).tolist()
+        doc["conditions"].append(cond)
+    return doc
+
+
+def load_mimo_models(path) -> list[MimoModel]:
+    """The all-loads models from the ``mimo`` entry of a ``plants.json`` file (no data)."""
+    data = json.loads(open(path).read())
+    if "mimo" not in data:
+        raise KeyError(f"{path}: no 'mimo' entry (run the all-loads identification)")
+    mimo = data["mimo"]
+    outputs = tuple(mimo["channels"]["outputs"])
+    inputs = tuple(mimo["channels"]["inputs"])
+    models = []
+    for c in mimo["conditions"]:
+        el: list[list] = [[None] * len(inputs) for _ in outputs]
+        for e in c["elements"]:
+            el[e["row"]][e["col"]] = TFFit(np.array(e["num"], float), np.array(e["den"], float),
+                                           e["fit_percent"], y_hat=np.array([]))
+        if any(x is None for row in el for x in row):
+            raise ValueError(f"{path}: {c['speed_kt']:g} kt condition lacks elements")
+        models.append(MimoModel(c["speed_kt"], el, channels=(outputs, inputs)))
     return models

@@ -1,8 +1,10 @@
 """Identification experiments on the rotor FMU (paper Section 3), run by fmpy.
 
-At each speed the trimmed rotor FMU is initialised, its state saved, and two experiments run
-from that same state: a step in eta_4c, then (state restored) a step in eta_4s.  Fz_4c and
-Fz_4s are recorded at every communication point, unbiased by their trimmed values.
+At each speed the trimmed rotor FMU is initialised, its state saved, and one experiment per
+input run from that same state: a step in the input (the others held at zero), then the state
+restored for the next input.  The outputs are recorded at every communication point, unbiased
+by their trimmed values.  By default the paper's 2x2 (steps in eta_4c, eta_4s; Fz_4c, Fz_4s
+recorded); ``inputs=MIMO_INPUTS, outputs=MIMO_OUTPUTS`` runs the all-loads 10x6 experiments.
 """
 
 from __future__ import annotations
@@ -11,38 +13,59 @@ import math
 
 import numpy as np
 
-from controller.plants import INPUTS, OUTPUTS, StepRecord
+from controller.plants import INPUTS, MIMO_INPUTS, MIMO_OUTPUTS, OUTPUTS, StepRecord
 from cosim.fmi_host import Slave
 from fmu_rotor.trim import KNOT
 
 
+def check_variables(slave: Slave, inputs, outputs) -> None:
+    """Raise a ``KeyError`` naming the inputs/outputs the FMU lacks."""
+    miss_in = [n for n in inputs if n not in slave.vars]
+    miss_out = [n for n in outputs if n not in slave.vars]
+    if miss_in or miss_out:
+        what = "; ".join(x for x in (f"inputs {miss_in}" if miss_in else "",
+                                     f"outputs {miss_out}" if miss_out else "") if x)
+        raise KeyError(f"{slave.path}: the rotor FMU lacks {what} needed by the identification "
+                       "experiments (the 3/rev and 5/rev flap harmonics came with issue 15: "
+                       "rebuild the FMU with 'obc build-fmus')")
+
+
 def run_steps(fmu_path, speed_kt: float, *, amplitude_rad: float = math.radians(1.0),
               t_step: float = 0.2, duration: float = 4.0, substeps: int = 4,
-              model: str = "paper") -> StepRecord:
-    """Run the two step experiments at ``speed_kt`` on a fresh FMU instance.
+              model: str = "paper", inputs=INPUTS, outputs=OUTPUTS) -> StepRecord:
+    """Run one step experiment per input at ``speed_kt`` on a fresh FMU instance.
 
     ``substeps`` integration steps per communication step set the sample time; ``model`` is
-    the rotor FMU's ``model`` parameter.
+    the rotor FMU's ``model`` parameter; ``inputs`` are stepped one at a time (all of them
+    held at zero otherwise) and ``outputs`` recorded.
     """
+    inputs, outputs = list(inputs), list(outputs)
     with Slave(fmu_path, f"ident_{speed_kt:g}kt") as s:
+        check_variables(s, inputs, outputs)
         s.initialize(airspeed=speed_kt * KNOT, **({} if model == "paper" else {"model": model}))
         Ts = substeps * s.get("integrator_step")
         K = int(round(duration / Ts)) + 1
         k_step = int(round(t_step / Ts))
         time = Ts * np.arange(K)
         u = np.where(np.arange(K) >= k_step, amplitude_rad, 0.0)
-        bias = dict(zip(OUTPUTS, s.get_reals(list(OUTPUTS))))
+        bias = dict(zip(outputs, s.get_reals(outputs)))
         state = s.fmu.getFMUstate()
+        zero = dict.fromkeys(inputs, 0.0)
         y = {}
-        for name in INPUTS:
+        for name in inputs:
             s.fmu.setFMUstate(state)
-            s.set(eta_4c=0.0, eta_4s=0.0)
-            rec = np.empty((K, 2))
-            rec[0] = s.get_reals(list(OUTPUTS))
+            s.set(**zero)
+            rec = np.empty((K, len(outputs)))
+            rec[0] = s.get_reals(outputs)
             for k in range(K - 1):
                 s.set(**{name: u[k]})
                 s.step(time[k], Ts)
-                rec[k + 1] = s.get_reals(list(OUTPUTS))
-            y[name] = {o: rec[:, j] - bias[o] for j, o in enumerate(OUTPUTS)}
+                rec[k + 1] = s.get_reals(outputs)
+            y[name] = {o: rec[:, j] - bias[o] for j, o in enumerate(outputs)}
         s.fmu.freeFMUstate(state)
     return StepRecord(speed_kt, time, u, y, amplitude_rad, k_step * Ts, Ts)
+
+
+def run_steps_mimo(fmu_path, speed_kt: float, **kw) -> StepRecord:
+    """:func:`run_steps` with the all-loads channels (6 flap harmonics, 10 load harmonics)."""
+    return run_steps(fmu_path, speed_kt, inputs=MIMO_INPUTS, outputs=MIMO_OUTPUTS, **kw)

@@ -1,4 +1,8 @@
-"""``obc identify``: step experiments on the rotor FMU, fits, build/plants.json and figures."""
+"""``obc identify``: step experiments on the rotor FMU, fits, build/plants.json and figures.
+
+:func:`run` identifies the paper's 2x2 plant; :func:`run_all` the all-loads 10x6 plant (6 flap
+harmonics -> 10 hub-load harmonics) into the ``mimo`` entry of the same document.
+"""
 
 from __future__ import annotations
 
@@ -8,21 +12,39 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.plants import INPUTS, OUTPUTS, StepRecord, identify, plants_json
+from controller.plants import (
+    INPUTS,
+    MIMO_INPUTS,
+    MIMO_OUTPUTS,
+    OUTPUTS,
+    StepRecord,
+    identify,
+    identify_mimo,
+    mimo_json,
+    plants_json,
+)
 from cosim.experiments import run_steps
 
 
-def collect(fmu_path: Path, speeds, progress=print, model: str = "paper") -> list[StepRecord]:
+def collect(fmu_path: Path, speeds, progress=print, model: str = "paper", *, inputs=INPUTS,
+            outputs=OUTPUTS) -> list[StepRecord]:
     """Run the step experiments at every speed (one fresh FMU instance per speed)."""
     recs = []
     for v in speeds:
         t0 = time.perf_counter()
-        d = run_steps(fmu_path, float(v), model=model)
+        d = run_steps(fmu_path, float(v), model=model, inputs=inputs, outputs=outputs)
         recs.append(d)
         if progress:
-            progress(f"  {v:5.0f} kt: 2 step experiments, {d.time.size} samples at "
+            progress(f"  {v:5.0f} kt: {len(inputs)} step experiments, {d.time.size} samples at "
                      f"{d.sample_time * 1e3:.2f} ms ({time.perf_counter() - t0:.1f} s)")
     return recs
+
+
+def sub_record(rec: StepRecord, inputs=INPUTS, outputs=OUTPUTS) -> StepRecord:
+    """The experiments of ``inputs`` and the records of ``outputs`` out of a larger record."""
+    y = {a: {o: rec.y[a][o] for o in outputs} for a in inputs}
+    return StepRecord(rec.speed_kt, rec.time, rec.u, y, rec.amplitude_rad, rec.t_step,
+                      rec.sample_time)
 
 
 def plot_steps(models, records, fig_dir: Path) -> list[Path]:
@@ -127,4 +149,90 @@ def run(fmu_path: Path, speeds, out: Path, fig_dir: Path, progress=print,
     fig_dir.mkdir(parents=True, exist_ok=True)
     plot_steps(models, recs, fig_dir)
     plot_singular_values(models, fig_dir)
+    return doc
+
+
+def plot_mimo_steps(models, records, fig_dir: Path) -> list[Path]:
+    """Identified vs nonlinear step responses of the all-loads plant, one figure per speed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for m, rec in zip(models, records):
+        outputs, inputs = m.channels
+        p, n = m.shape
+        fig, ax = plt.subplots(p, n, figsize=(2.3 * n, 1.25 * p), sharex=True)
+        for i in range(p):
+            for j in range(n):
+                e = m.elements[i][j]
+                y = rec.y[inputs[j]][outputs[i]]
+                a = ax[i, j]
+                a.plot(rec.time, y, lw=0.9)
+                if e.y_hat.size:
+                    a.plot(rec.time, e.y_hat, "--", lw=0.9)
+                a.text(0.97, 0.08, f"{e.fit_percent:.1f} %", transform=a.transAxes,
+                       ha="right", fontsize=6)
+                a.tick_params(labelsize=5)
+                a.yaxis.get_offset_text().set_fontsize(5)
+                if i == 0:
+                    a.set_title(inputs[j], fontsize=7)
+                if j == 0:
+                    unit = "N.m" if outputs[i].startswith("M") else "N"
+                    a.set_ylabel(f"{outputs[i]} [{unit}]", fontsize=6)
+        fig.suptitle(f"1 deg flap steps at {m.speed_kt:g} kt: nonlinear rotor (FMU, solid) and "
+                     "common-denominator 4-pole model per column (dashed), fit per element",
+                     fontsize=8)
+        fig.tight_layout()
+        path = fig_dir / f"ident_mimo_steps_{m.speed_kt:g}kt.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def run_all(fmu_path: Path, speeds, out: Path, fig_dir: Path, progress=print,
+            model: str = "paper", figures: bool = True) -> dict:
+    """All-loads identification: 6 step experiments per speed, 10 outputs, column fits.
+
+    Writes the ``mimo`` entry into ``out`` (``plants.json``).  If ``out`` exists its other
+    entries (the 2x2 plant) are kept as they are; otherwise the 2x2 plant is identified from
+    the eta_4c and eta_4s experiments of the same records (the same experiments as
+    :func:`run`'s) so that the document is complete.  Returns the document.
+    """
+    out = Path(out)
+    t0 = time.perf_counter()
+    recs = collect(fmu_path, speeds, progress, model=model, inputs=MIMO_INPUTS,
+                   outputs=MIMO_OUTPUTS)
+    t1 = time.perf_counter()
+
+    def show(v, j, cf):
+        if progress:
+            worst = int(np.argmin(cf.fit_percent))
+            progress(f"  {v:5.0f} kt  {MIMO_INPUTS[j]} -> 10 loads: weighted fit "
+                     f"{cf.fit_percent_weighted:6.2f} %, worst {MIMO_OUTPUTS[worst]} "
+                     f"{cf.fit_percent[worst]:6.2f} %")
+
+    models = identify_mimo(recs, progress=show)
+    t2 = time.perf_counter()
+    mimo = mimo_json(models, recs)
+    mimo["timing_s"] = {"experiments": t1 - t0, "fits": t2 - t1}
+    mimo["model"] = model
+    if out.exists():
+        doc = json.loads(out.read_text())
+    else:
+        subs = [sub_record(r) for r in recs]
+        doc = plants_json(identify(subs), subs)
+        doc["model"] = model
+    doc["mimo"] = mimo
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(out)
+    if figures:
+        if model != "paper":
+            fig_dir = fig_dir / model
+        fig_dir.mkdir(parents=True, exist_ok=True)
+        plot_mimo_steps(models, recs, fig_dir)
     return doc
