@@ -17,8 +17,22 @@ Conventions (all SI, angles in rad)
   swashplate input.
 * Blade body frame P: x aft along the chord, y along the span, z normal to the chord.
 * State of blade i (i = 0..3, azimuth psi + i pi/2): x[6i:6i+6] = beta, zeta, theta and their
-  rates.  Inputs u = (theta_0, theta_1c, theta_1s, eta_4c, eta_4s).  Operating point
-  op = (V [m/s], alpha_shaft [rad, forward tilt positive], lambda_i [induced inflow ratio]).
+  rates.  Operating point op = (V [m/s], alpha_shaft [rad, forward tilt positive], lambda_i
+  [induced inflow ratio]).
+* Inputs (``N_INPUT``: theta_0, theta_1c, theta_1s, eta_4c, eta_4s, eta_3c, eta_3s, eta_5c,
+  eta_5s), blade i's flap eta_i = sum_n eta_nc cos n psi_i + eta_ns sin n psi_i (n = 3, 4, 5), in
+  one of two forms that select the compiled code by their type:
+
+  - ``u`` 1-D, the same for all blades: only its first five entries are read (4/rev flap; the
+    paper's interface, and the arithmetic of the kernel before the 3/5-rev inputs, bit for bit);
+  - ``u`` 2-D (4, ``N_INPUT``), one row per blade (:func:`per_blade_inputs`): all three flap
+    harmonics, and a blade's own pitch offset (dissimilar blades) in its theta_0.
+
+  A branch inside one function is not enough for bit identity: with fastmath, LLVM reassociates
+  the flap terms with the expressions that use them, and merging the two paths changed the
+  rounding of the untaken one (measured: the hub loads differed in their last bits, up to 1e-10
+  N).  The type of ``u`` selects the code at compile time instead (:func:`geometry`,
+  :func:`blade_row`).
 
 The equations of motion are Kane's equations of the rigid blade with the exact kinematics above,
 identical to Lagrange's equations from the kinetic and potential energies (``derivation.py``
@@ -32,13 +46,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from .params import PARAM_INDEX, RotorParams
 from .theodorsen import flap_constants
 
 N_STATE = 24
-N_INPUT = 5
+N_INPUT = 9
+#: Entries of ``u`` the 1-D (common, 4/rev-only) form reads: theta_0 .. eta_4s.
+N_INPUT_4REV = 5
 N_OP = 3
 
 # ------------------------------------------------------------------ packed constants layout
@@ -230,6 +247,80 @@ def _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K):
     return (g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd)
 
 
+@njit(cache=True, fastmath=True)
+def _geometry_h(cps, sps, c4, s4, beta, zeta, theta, u, K):
+    """:func:`_geometry` of one blade with its own input row ``u`` (1, ``N_INPUT``): its pitch
+    (its pitch offset included in theta_0) and the flap with its 3/rev, 4/rev and 5/rev
+    harmonics, from 3 psi = 4 psi - psi and 5 psi = 4 psi + psi."""
+    r = u[0]
+    geo = _geometry(cps, sps, c4, s4, beta, zeta, theta, r, K)
+    om = K[OM_]
+    c3 = c4 * cps + s4 * sps
+    s3 = s4 * cps - c4 * sps
+    c5 = c4 * cps - s4 * sps
+    s5 = s4 * cps + c4 * sps
+    e4 = r[3] * c4 + r[4] * s4
+    e3 = r[5] * c3 + r[6] * s3
+    e5 = r[7] * c5 + r[8] * s5
+    eta = e3 + e4 + e5
+    eta_d = om * (3.0 * (-r[5] * s3 + r[6] * c3) + 4.0 * (-r[3] * s4 + r[4] * c4)
+                  + 5.0 * (-r[7] * s5 + r[8] * c5))
+    eta_dd = -om * om * (9.0 * e3 + 16.0 * e4 + 25.0 * e5)
+    return (geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9],
+            geo[10], eta, eta_d, eta_dd)
+
+
+def geometry(cps, sps, c4, s4, beta, zeta, theta, u, K):
+    """:func:`_geometry` (``u`` 1-D) or :func:`_geometry_h` (``u`` a blade's row (1, N_INPUT)),
+    chosen at compile time by the type of ``u`` inside numba code."""
+    if np.ndim(u) == 2:
+        return _geometry_h(cps, sps, c4, s4, beta, zeta, theta, u, K)
+    return _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
+
+
+@overload(geometry, jit_options={"fastmath": True})
+def _geometry_dispatch(cps, sps, c4, s4, beta, zeta, theta, u, K):
+    if isinstance(u, types.Array) and u.ndim == 2:
+        def impl(cps, sps, c4, s4, beta, zeta, theta, u, K):
+            return _geometry_h(cps, sps, c4, s4, beta, zeta, theta, u, K)
+    else:
+        def impl(cps, sps, c4, s4, beta, zeta, theta, u, K):
+            return _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
+    return impl
+
+
+def blade_row(u, i):
+    """The inputs blade ``i`` sees: ``u`` itself (1-D, common) or its row ``u[i:i+1]`` (2-D)."""
+    return u[i:i + 1] if np.ndim(u) == 2 else u
+
+
+@overload(blade_row)
+def _blade_row_dispatch(u, i):
+    if isinstance(u, types.Array) and u.ndim == 2:
+        return lambda u, i: u[i:i + 1]
+    return lambda u, i: u
+
+
+def per_blade_inputs(u, pitch_offsets=None) -> np.ndarray:
+    """Kernel inputs for ``u`` (``N_INPUT`` entries) and the blades' pitch offsets (4, rad).
+
+    Returns ``u`` as a 1-D array when its 3/rev and 5/rev flap entries and the offsets are all
+    zero (the 4/rev-only code, bit-identical to the kernel before them), else the (4, N_INPUT)
+    per-blade rows, blade i's offset added to its theta_0.
+    """
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    if u.shape != (N_INPUT,):
+        raise ValueError(f"u: expected shape ({N_INPUT},), got {u.shape}")
+    off = np.zeros(4) if pitch_offsets is None else np.asarray(pitch_offsets, dtype=np.float64)
+    if off.shape != (4,):
+        raise ValueError(f"pitch_offsets: expected 4 values, got shape {off.shape}")
+    if not np.any(u[N_INPUT_4REV:]) and not np.any(off):
+        return u
+    rows = np.tile(u, (4, 1))
+    rows[:, 0] += off
+    return rows
+
+
 @njit(cache=True, fastmath=True, inline="always")
 def blade_rates(g1, g2, g3, bd, zd, thd, vth_d, K):
     """Total pitch rate Theta' = theta' + vartheta', and the blade's angular velocity relative
@@ -358,7 +449,7 @@ def blade_span_loads(psi, beta, zeta, theta, bd, zd, thd, u, op, K, glx, glw, sp
     (Q_beta, Q_zeta, Q_theta, Fx_H, Fy_H, Fz_H, Mx_H, My_H, Mz_H).
     """
     cps, sps = math.cos(psi), math.sin(psi)
-    geo = _geometry(cps, sps, math.cos(4.0 * psi), math.sin(4.0 * psi), beta, zeta, theta, u, K)
+    geo = geometry(cps, sps, math.cos(4.0 * psi), math.sin(4.0 * psi), beta, zeta, theta, u, K)
     g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd = geo
     Thd, w_rel, w_tot = blade_rates(g1, g2, g3, bd, zd, thd, vth_d, K)
     q1, q2, q3, F, M = _span_loads(sps, cps, g1, g2, g3, ex, ez, PF, PL, PP, bd, zd, Thd, w_tot,
@@ -376,8 +467,9 @@ def blade_eval(psi, beta, zeta, theta, bd, zd, thd, u, op, K):
         Azimuth of this blade (rad).
     beta, zeta, theta, bd, zd, thd : float
         Flap, lag and elastic pitch angles of the blade and their rates.
-    u : array (5,)
-        theta_0, theta_1c, theta_1s, eta_4c, eta_4s.
+    u : array
+        1-D: theta_0, theta_1c, theta_1s, eta_4c, eta_4s (common inputs, 4/rev flap); or this
+        blade's row (1, N_INPUT) of :func:`per_blade_inputs`.
     op : array (3,)
         V, alpha_shaft, lambda_i.
     K : array
@@ -467,7 +559,7 @@ def blade_eval_trig(cps, sps, c4, s4, beta, zeta, theta, bd, zd, thd, u, op, K):
     """:func:`blade_eval` with the azimuth given by cos/sin of psi and of 4 psi (the four
     blades share 4 psi and their psi differ by quarter turns: :func:`rotor_eval` computes the
     trigonometric functions once per evaluation)."""
-    geo = _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
+    geo = geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
     g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd = geo
     Thd, w_rel, w_tot = blade_rates(g1, g2, g3, bd, zd, thd, vth_d, K)
 
@@ -495,7 +587,7 @@ def rotor_eval(t, x, u, op, K, xdot, loads):
     """Derivative of the 24-state rotor and its hub loads at time ``t``.
 
     ``xdot`` (24,) and ``loads`` (``N_LOADS``,) are written.  Blade i has azimuth
-    ``Omega t + i pi / 2``.
+    ``Omega t + i pi / 2`` and the inputs ``blade_row(u, i)`` (``u`` 1-D: common; 2-D: row i).
     """
     om = K[OM_]
     for i in range(N_LOADS):
@@ -506,7 +598,7 @@ def rotor_eval(t, x, u, op, K, xdot, loads):
     for i in range(4):
         j = 6 * i
         out = blade_eval_trig(c, s, c4, s4, x[j], x[j + 1], x[j + 2], x[j + 3], x[j + 4],
-                              x[j + 5], u, op, K)
+                              x[j + 5], blade_row(u, i), op, K)
         c, s = -s, c  # psi_(i+1) = psi_i + pi / 2
         xdot[j] = x[j + 3]
         xdot[j + 1] = x[j + 4]

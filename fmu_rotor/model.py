@@ -1,6 +1,7 @@
 """Python face of the rotor core: stateless derivative, fixed-step stepper, simulation.
 
-The caller owns the state ``x`` (24,), the inputs ``u`` (5,) and the operating point; nothing here
+The caller owns the state ``x`` (24,), the inputs ``u`` (9,: ``INPUT_NAMES``; a ``u`` of the first
+five, without 3/rev and 5/rev flap, is padded with zeros) and the operating point; nothing here
 keeps state between calls, so save/restore, trim and identification are plain array copies.
 """
 
@@ -21,7 +22,10 @@ DEFAULT_STEPS_PER_REV = 64
 
 STATE_NAMES = tuple(f"{n}_{i + 1}" for i in range(N_BLADES)
                     for n in ("beta", "zeta", "theta", "beta_dot", "zeta_dot", "theta_dot"))
-INPUT_NAMES = ("theta_0", "theta_1c", "theta_1s", "eta_4c", "eta_4s")
+INPUT_NAMES = ("theta_0", "theta_1c", "theta_1s", "eta_4c", "eta_4s", "eta_3c", "eta_3s",
+               "eta_5c", "eta_5s")
+#: The flap harmonics of ``u`` as (order n, index of eta_nc, index of eta_ns).
+FLAP_HARMONICS = ((3, 5, 6), (4, 3, 4), (5, 7, 8))
 LOAD_NAMES = kernel.LOAD_NAMES
 
 
@@ -37,24 +41,41 @@ class OperatingPoint:
         Forward tilt of the shaft (rad); the freestream passes down through the disc when > 0.
     lambda_i : float
         Induced inflow ratio (uniform, positive down), ``v_i / (Omega R)``.
+    blade_pitch_offsets_rad : tuple of 4 floats, optional
+        Dissimilar blades: a pitch (or tab) mis-set of each blade, added to its swashplate pitch
+        vartheta (rad; default: identical blades).  Trims know nothing of it.
     """
 
     speed_m_s: float
     alpha_shaft_rad: float
     lambda_i: float
+    blade_pitch_offsets_rad: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self):
         for name in ("speed_m_s", "alpha_shaft_rad", "lambda_i"):
             v = getattr(self, name)
             if not math.isfinite(v):
                 raise ValueError(f"{name}: must be finite, got {v!r}")
+        off = tuple(float(v) for v in self.blade_pitch_offsets_rad)
+        if len(off) != N_BLADES or not all(math.isfinite(v) for v in off):
+            raise ValueError(f"blade_pitch_offsets_rad: must be {N_BLADES} finite values, got "
+                             f"{self.blade_pitch_offsets_rad!r}")
+        if max(abs(v) for v in off) > math.radians(10.0):
+            raise ValueError("blade_pitch_offsets_rad: each |offset| must be <= 10 deg")
+        object.__setattr__(self, "blade_pitch_offsets_rad", off)
         if self.speed_m_s < 0.0:
             raise ValueError(f"speed_m_s: must be >= 0, got {self.speed_m_s!r}")
         if abs(self.alpha_shaft_rad) > math.radians(30.0):
             raise ValueError("alpha_shaft_rad: |alpha| must be <= 30 deg")
 
+    @property
+    def dissimilar(self) -> bool:
+        """True when a blade has a pitch offset."""
+        return any(v != 0.0 for v in self.blade_pitch_offsets_rad)
+
     def as_array(self) -> np.ndarray:
-        """``op`` vector of the kernels."""
+        """``op`` vector of the kernels (the pitch offsets go into the inputs: see
+        :func:`kernel_inputs`)."""
         return np.array([self.speed_m_s, self.alpha_shaft_rad, self.lambda_i])
 
 
@@ -62,7 +83,7 @@ class OperatingPoint:
 class SimResult:
     """A simulated history sampled at every integration step.
 
-    ``time`` (L,), ``states`` (L, 24), ``inputs`` (L, 5), ``loads`` (L, N_LOADS) and
+    ``time`` (L,), ``states`` (L, 24), ``inputs`` (L, 9), ``loads`` (L, N_LOADS) and
     ``samples_per_rev``; ``load(name)`` and ``harmonic(name, n)`` give named views.
     """
 
@@ -152,7 +173,7 @@ class RotorModel(RotorGrid):
         """
         xdot = np.empty(kernel.N_STATE)
         loads = np.empty(kernel.N_LOADS)
-        kernel.rotor_eval(float(t), _f64(x, kernel.N_STATE), _f64(u, kernel.N_INPUT),
+        kernel.rotor_eval(float(t), _f64(x, kernel.N_STATE), kernel_inputs(u, op),
                           _op(op), self.K, xdot, loads)
         return xdot, loads
 
@@ -169,7 +190,7 @@ class RotorModel(RotorGrid):
         xs = _f64(x, kernel.N_STATE).copy()
         hist = np.empty((int(nsteps) + 1, kernel.N_LOADS))
         xh = np.empty((int(nsteps) + 1, kernel.N_STATE))
-        kernel.rk4_run(float(t0), xs, _f64(u, kernel.N_INPUT), _op(op), self.K, self.dt,
+        kernel.rk4_run(float(t0), xs, kernel_inputs(u, op), _op(op), self.K, self.dt,
                        int(nsteps), hist, xh)
         return xs, hist, xh
 
@@ -191,10 +212,10 @@ class RotorModel(RotorGrid):
         """
         n = int(round(duration_s / self.dt))
         times = t0 + self.dt * np.arange(n + 1)
-        u_now = _f64(u, kernel.N_INPUT).copy()
+        u_now = as_inputs(u).copy()
         if n < 1:
             raise ValueError(f"duration_s: must cover at least one step ({self.dt:.3g} s)")
-        changes = sorted(((int(math.ceil((te - t0) / self.dt - 1e-9)), _f64(ue, kernel.N_INPUT))
+        changes = sorted(((int(math.ceil((te - t0) / self.dt - 1e-9)), as_inputs(ue))
                           for te, ue in (events or [])), key=lambda e: e[0])
         states = np.empty((n + 1, kernel.N_STATE))
         inputs = np.empty((n + 1, kernel.N_INPUT))
@@ -218,6 +239,27 @@ class RotorModel(RotorGrid):
             inputs[n] = u_now
             loads[n] = self.derivatives(times[n], x, u_now, op)[1]
         return SimResult(times, states, inputs, loads, self.steps_per_rev, self.omega)
+
+
+def as_inputs(u) -> np.ndarray:
+    """Kernel input vector (9,) from ``u`` with 9 entries (``INPUT_NAMES``) or 5 (the 4/rev
+    interface: theta_0, theta_1c, theta_1s, eta_4c, eta_4s; padded with zeros)."""
+    arr = np.ascontiguousarray(u, dtype=np.float64)
+    if arr.shape == (kernel.N_INPUT_4REV,):
+        arr = np.concatenate([arr, np.zeros(kernel.N_INPUT - kernel.N_INPUT_4REV)])
+    if arr.shape != (kernel.N_INPUT,):
+        raise ValueError(f"expected inputs of shape ({kernel.N_INPUT},) or "
+                         f"({kernel.N_INPUT_4REV},), got {arr.shape}")
+    return arr
+
+
+def kernel_inputs(u, op=None) -> np.ndarray:
+    """What the kernels take for inputs ``u`` (see :func:`as_inputs`) at ``op``: the 1-D vector
+    (4/rev flap, identical blades: the original arithmetic, bit for bit) or the per-blade rows
+    (3/rev or 5/rev flap, or the pitch offsets of an :class:`OperatingPoint`);
+    :func:`fmu_rotor.kernel.per_blade_inputs`."""
+    off = op.blade_pitch_offsets_rad if isinstance(op, OperatingPoint) else None
+    return kernel.per_blade_inputs(as_inputs(u), off)
 
 
 def _f64(a, n: int) -> np.ndarray:

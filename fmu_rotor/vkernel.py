@@ -47,12 +47,13 @@ from .kernel import (
     _axpy,
     _cross,
     _dot,
-    _geometry,
     _scale,
     add_blade_loads,
     aero_line_flow,
     blade_rates,
+    blade_row,
     gather_packed,
+    geometry,
     rigid_blade_dynamics,
 )
 from .structure.elastic import elastic_blade_dynamics, station_kinematics
@@ -107,7 +108,7 @@ def blade_eval_v(cps, sps, c4, s4, x, j0, xdot, j1, lam, fdisc, u, op, K, cfg, r
     nm = S.shape[2]
     beta, zeta, theta = x[j0], x[j0 + 1], x[j0 + 2]
     bd, zd, thd = x[j0 + 3], x[j0 + 4], x[j0 + 5]
-    geo = _geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
+    geo = geometry(cps, sps, c4, s4, beta, zeta, theta, u, K)
     g1, g2, g3, ex, ez, PF, PL, PP, Th, vth_d, vth_dd, eta, eta_d, eta_dd = geo
     Thd, w_rel, w_tot = blade_rates(g1, g2, g3, bd, zd, thd, vth_d, K)
     om_span = _dot(w_tot, g3)
@@ -200,7 +201,8 @@ def rotor_eval_v(t, x, u, op, K, cfg, rs, ws, fl, E, S, ph_D, ph_Minv, ph_m, ph_
     ``E``, ``S``: elastic-blade invariants and station shapes (empty: rigid blades), ``ph_*``:
     Peters-He arrays (:class:`fmu_rotor.inflow.peters_he.PetersHeArrays`; empty for uniform
     inflow), ``wtab`` (4, n_st, Na): prescribed-wake inflow table indexed by blade 0's azimuth
-    (used when ``cfg[CF_WAKE]``).
+    (used when ``cfg[CF_WAKE]``).  ``u``: common 1-D inputs or per-blade rows, as in
+    :func:`fmu_rotor.kernel.rotor_eval`.
     """
     om = K[OM_]
     R = K[R_]
@@ -254,8 +256,8 @@ def rotor_eval_v(t, x, u, op, K, cfg, rs, ws, fl, E, S, ph_D, ph_Minv, ph_m, ph_
                 lam[i] += (1.0 - fw) * wtab[b, i, kw] + fw * wtab[b, i, kw1]
         for i in range(nst):
             lam_mean += ws[i] * rs[i] * lam[i]
-        out = blade_eval_v(c, s, c4, s4, x, nb * b, xdot, jy + 2 * nst * b, lam, fdisc, u, op, K,
-                           cfg, rs, ws, fl, E, S, scr, disp, vel, add)
+        out = blade_eval_v(c, s, c4, s4, x, nb * b, xdot, jy + 2 * nst * b, lam, fdisc,
+                           blade_row(u, b), op, K, cfg, rs, ws, fl, E, S, scr, disp, vel, add)
         if dynamic:
             add_forcing(fdisc, wsb, ph_m, ph_sin, ph_phi, ph_c, cm, sm, tau)
         c, s = -s, c  # next blade, a quarter turn ahead

@@ -19,7 +19,14 @@ from . import vkernel
 from .config import VIBRATION, ModelConfig
 from .harmonics import window_harmonics
 from .inflow import field, induced_inflow, peters_he, thrust_coefficient, wake
-from .model import DEFAULT_STEPS_PER_REV, OperatingPoint, RotorGrid, RotorModel
+from .kernel import per_blade_inputs
+from .model import (
+    DEFAULT_STEPS_PER_REV,
+    OperatingPoint,
+    RotorGrid,
+    RotorModel,
+    as_inputs,
+)
 from .params import RotorParams
 from .structure import beam  # noqa: F401  (used by elastic; imported here, see below)
 from .structure.blade import ElasticBladeProperties
@@ -64,11 +71,19 @@ class AeroContext:
     proj: np.ndarray
     basis: np.ndarray
     wake_lam_total: float = 0.0  #: mean inflow the wake geometry was built at
+    #: pitch offsets of the four blades (rad; :class:`fmu_rotor.model.OperatingPoint`)
+    blade_pitch_offsets: tuple = (0.0, 0.0, 0.0, 0.0)
 
     def key(self) -> tuple:
-        """What the context is a function of (with the model): op, inflows, C_T."""
+        """What the context is a function of (with the model): op, inflows, C_T, and the
+        blade pitch offsets."""
         return (tuple(float(v) for v in self.op), float(self.lam_total), float(self.CT),
-                float(self.wake_lam_total))
+                float(self.wake_lam_total), tuple(float(v) for v in self.blade_pitch_offsets))
+
+    def inputs(self, u) -> np.ndarray:
+        """Kernel inputs for ``u`` (9 or 5 entries) with this context's pitch offsets
+        (:func:`fmu_rotor.kernel.per_blade_inputs`)."""
+        return per_blade_inputs(as_inputs(u), self.blade_pitch_offsets)
 
 
 @dataclass
@@ -222,7 +237,8 @@ class StationRotorModel(RotorGrid):
             infl = np.ascontiguousarray(w.influence, dtype=float)
         else:
             infl = np.zeros((nst, self.n_azimuth, 4, 1))
-        return AeroContext(op.as_array(), mu, lam_total, CT, ph, infl, proj, basis, wake_lam)
+        return AeroContext(op.as_array(), mu, lam_total, CT, ph, infl, proj, basis, wake_lam,
+                           op.blade_pitch_offsets_rad)
 
     def new_wake_state(self) -> WakeState:
         """Zero tip-vortex strengths and table."""
@@ -239,12 +255,14 @@ class StationRotorModel(RotorGrid):
     # ------------------------------------------------------------------ evaluation
     def derivatives(self, t: float, x: np.ndarray, u: np.ndarray, ctx: AeroContext,
                     ws: WakeState | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """State derivative and loads (``vkernel.LOAD_NAMES_V``) at ``(t, x, u)``."""
+        """State derivative and loads (``vkernel.LOAD_NAMES_V``) at ``(t, x, u)``; ``u`` as
+        :func:`fmu_rotor.model.as_inputs` (9 or 5 entries), the blades' pitch offsets from
+        ``ctx``."""
         ws = ws if ws is not None else self.new_wake_state()
         xdot = np.empty(self.n_state)
         loads = np.empty(vkernel.N_LOADS_V)
         vkernel.rotor_eval_v(float(t), np.ascontiguousarray(x, float),
-                             np.ascontiguousarray(u, float), ctx.op, self.K, self.cfg, self.rs,
+                             ctx.inputs(u), ctx.op, self.K, self.cfg, self.rs,
                              self.ws, self.fl, self.E, self.S, *ctx.ph, ws.wtab, xdot, loads)
         return xdot, loads
 
@@ -261,7 +279,7 @@ class StationRotorModel(RotorGrid):
         L = np.empty((n + 1, vkernel.N_LOADS_V))
         X = np.empty((n + 1, self.n_state))
         t0 = k0 * self.dt if t0 is None else float(t0)
-        vkernel.rk4_run_v(t0, xs, np.ascontiguousarray(u, float), ctx.op, self.K, self.cfg,
+        vkernel.rk4_run_v(t0, xs, ctx.inputs(u), ctx.op, self.K, self.cfg,
                           self.rs, self.ws, self.fl, self.E, self.S, *ctx.ph, ctx.infl, w.G,
                           w.wtab, ctx.proj,
                           ctx.basis, int(k0), self.steps_per_rev, self.dt, n, L, X)
@@ -310,8 +328,8 @@ class StationTrim:
 
     @property
     def u(self) -> np.ndarray:
-        """Kernel inputs with zero flap."""
-        return np.array([self.theta_0, self.theta_1c, self.theta_1s, 0.0, 0.0])
+        """Kernel inputs (``fmu_rotor.model.INPUT_NAMES``) with zero flap."""
+        return as_inputs([self.theta_0, self.theta_1c, self.theta_1s, 0.0, 0.0])
 
     def operating_point(self) -> OperatingPoint:
         """Operating point (the uniform ``lambda_i`` is used only by uniform inflow)."""
@@ -389,7 +407,7 @@ def trim_station(model: StationRotorModel, speed_kt: float, *, start=None, tol: 
     dscale = model.defect_scale()
 
     def march(xv, wsv, zv, nrev, kv):
-        u = np.array([zv[0], zv[1], zv[2], 0.0, 0.0])
+        u = as_inputs([zv[0], zv[1], zv[2], 0.0, 0.0])
         xe, L, X, we = model.step(kv, xv, u, ctx, wsv, nrev * N)
         return xe, L[-(N + 1):], X[-(N + 1):], we
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -55,7 +55,13 @@ DEFAULT_SPEED_KT = 100.0
 #: Physical stroke of the trailing-edge flap actuator: |eta_i| <= 5 deg (an assumption: ATEF
 #: rotors such as the Boeing SMART rotor use +-4..6 deg; the paper's flaps stay below 1 deg).
 DEFAULT_FLAP_LIMIT = math.radians(5.0)
-HARM_CHANNELS = ("Fz", "Fx", "Fy", "Mx", "My")
+#: Load channels of the one-revolution window, demodulated at 4/rev (``<name>_4c``/``_4s``);
+#: new channels go at the end (the window's columns are part of the FMU state).
+HARM_CHANNELS = ("Fz", "Fx", "Fy", "Mx", "My", "Fz_hub")
+#: Flap harmonic inputs in kernel order (``fmu_rotor.model.INPUT_NAMES[3:]``).
+FLAP_INPUTS = ("eta_4c", "eta_4s", "eta_3c", "eta_3s", "eta_5c", "eta_5s")
+#: Blade pitch offsets (dissimilar blades), one fixed parameter per blade.
+PITCH_OFFSETS = tuple(f"blade_pitch_offset_{i}" for i in range(1, 5))
 _LOAD_INDEX = np.array([_kernel.LOAD_NAMES.index(n) for n in HARM_CHANNELS], dtype=np.int64)
 _PUBLISHED_LOADS = [(k, _kernel.LOAD_NAMES.index(k))
                     for k in ("Fz", "Fx", "Fy", "Fz_hub", "Mx", "My", "Mz")]
@@ -76,8 +82,10 @@ class EC145Rotor(Fmi2Slave):
         self._trim_table = fmi.load_resource_json(self.resources, TRIM_FILE, __file__)
         d = self._default_trim()
         # ------------------------------------------------------------ inputs
-        self.eta_4c = 0.0
-        self.eta_4s = 0.0
+        for name in FLAP_INPUTS:
+            setattr(self, name, 0.0)
+        for name in PITCH_OFFSETS:
+            setattr(self, name, 0.0)
         self.theta_0 = d["theta_0"]
         self.theta_1c = d["theta_1c"]
         self.theta_1s = d["theta_1s"]
@@ -137,8 +145,9 @@ class EC145Rotor(Fmi2Slave):
                                "Glauert inflow of the trim; follows the trim like alpha_shaft)")
         fmi.add_attribute_real(self, "flap_limit", causality=P, variability=F, unit="rad",
                                display_unit="deg", description="actuator limit of the flap "
-                               "amplitude sqrt(eta_4c^2 + eta_4s^2); larger commands are scaled "
-                               "down and logged")
+                               "command: the sum of the harmonic amplitudes sum_n sqrt(eta_nc^2 + "
+                               "eta_ns^2), n = 3, 4, 5 (a bound on the peak deflection); larger "
+                               "commands are scaled down together, flagged and logged")
         fmi.add_integer(self, "steps_per_rev", causality=C.parameter, variability=V.fixed,
                         description="RK4 integration steps per rotor revolution (>= 8)",
                         getter=lambda: self.steps_per_rev,
@@ -204,12 +213,19 @@ class EC145Rotor(Fmi2Slave):
                 (f"tip_twist_{i}", "rad", "deg", f"elastic twist of the tip of blade {i} (nose "
                                                  "up; zero for rigid blades)"),
             ]
+        # outputs added later are registered after every older variable (value references of
+        # the older ones stay as they were)
+        later_outputs = [
+            ("Fz_hub_4c", "N", None, "4/rev cosine coefficient of Fz_hub (root-shear vertical "
+                                     "force; same filter as Fz_4c)"),
+            ("Fz_hub_4s", "N", None, "4/rev sine coefficient of Fz_hub"),
+        ]
+        n_first = len(outputs)
+        outputs += later_outputs
         self._out_index = {name: i for i, (name, *_rest) in enumerate(outputs)}
         self._y = np.zeros(len(outputs))
-        for i, (name, unit, disp, desc) in enumerate(outputs):
-            fmi.add_real(self, name, causality=C.output, variability=V.continuous, unit=unit,
-                         display_unit=disp, description=desc, initial=I.calculated,
-                         getter=(lambda i=i: self._y[i]))
+        for i, (name, unit, disp, desc) in enumerate(outputs[:n_first]):
+            self._add_output(i, name, unit, disp, desc)
         oi = self._out_index
         # publishing is a few vectorised copies: destination indices into _y, source indices
         self._pub_loads_dst = np.array([oi[k] for k, _ in _PUBLISHED_LOADS]
@@ -235,8 +251,26 @@ class EC145Rotor(Fmi2Slave):
             self._pub_idx[r, :len(vals)] = vals
         self.flap_saturated = False
         fmi.add_boolean(self, "flap_saturated", causality=C.output, variability=V.discrete,
-                        description="true while the flap command exceeds flap_limit",
+                        description="true while the flap command exceeds flap_limit (the "
+                        "command is then scaled down)",
                         initial=I.calculated, getter=lambda: self.flap_saturated)
+        # ------------------------------------------------------------ multi-harmonic flaps and
+        # dissimilar blades (after the older variables)
+        for name, desc in (
+                ("eta_3c", "3/rev cosine flap command: eta_i = sum_n eta_nc cos n psi_i + eta_ns "
+                           "sin n psi_i, n = 3, 4, 5 (psi_i: blade i's azimuth)"),
+                ("eta_3s", "3/rev sine flap command"),
+                ("eta_5c", "5/rev cosine flap command"),
+                ("eta_5s", "5/rev sine flap command")):
+            fmi.add_attribute_real(self, name, causality=C.input, variability=V.continuous,
+                                   unit="rad", display_unit="deg", description=desc)
+        for i, name in enumerate(PITCH_OFFSETS, start=1):
+            fmi.add_attribute_real(self, name, causality=P, variability=F, unit="rad",
+                                   display_unit="deg", description=f"pitch (tab) mis-set of "
+                                   f"blade {i}, added to its swashplate pitch (dissimilar blades; "
+                                   "the trim is that of nominal blades)")
+        for i, (name, unit, disp, desc) in enumerate(later_outputs, start=n_first):
+            self._add_output(i, name, unit, disp, desc)
         n = _model.DEFAULT_STEPS_PER_REV
         period = 2 * math.pi / _params.RotorParams().omega_rad_s
         # 1/16 revolution, the master's step: 4 samples per 4/rev period
@@ -255,6 +289,11 @@ class EC145Rotor(Fmi2Slave):
         self._ws = None
         self._k_off = 0
         self._ctx_cache = {}
+
+    def _add_output(self, i, name, unit, disp, desc):
+        fmi.add_real(self, name, causality=C.output, variability=V.continuous, unit=unit,
+                     display_unit=disp, description=desc, initial=I.calculated,
+                     getter=(lambda i=i: self._y[i]))
 
     def get_real(self, vrs):
         """fmi2GetReal; outputs come straight from the output vector."""
@@ -295,6 +334,10 @@ class EC145Rotor(Fmi2Slave):
             raise ValueError(f"airspeed: must be >= 0 m/s, got {self.airspeed!r}")
         if not self.flap_limit > 0.0:
             raise ValueError(f"flap_limit: must be > 0 rad, got {self.flap_limit!r}")
+        offsets = tuple(float(getattr(self, n)) for n in PITCH_OFFSETS)
+        if max(abs(v) for v in offsets) > math.radians(10.0):
+            raise ValueError("blade_pitch_offset_i: each must be within +-10 deg, got "
+                             f"{[math.degrees(v) for v in offsets]} deg")
         if self.steps_per_rev < 8:
             raise ValueError(f"steps_per_rev: must be >= 8, got {self.steps_per_rev!r}")
         model = _model.RotorModel(params, self.steps_per_rev)
@@ -310,7 +353,7 @@ class EC145Rotor(Fmi2Slave):
         for name in ("theta_0", "theta_1c", "theta_1s", "alpha_shaft", "lambda_i"):
             if tr is not None and getattr(self, name) == self._defaults[name]:
                 setattr(self, name, float(tr[name]))
-        op = _model.OperatingPoint(self.airspeed, self.alpha_shaft, self.lambda_i)
+        op = self._operating_point()
         u = self._inputs()
         x0 = None if tr is None or not tr.get("x0") else np.array(tr["x0"], dtype=float)
         orbit = _trim.periodic_orbit(model, u, op, x0)
@@ -320,6 +363,7 @@ class EC145Rotor(Fmi2Slave):
         kph = int(math.floor(phase / model.dt + 1e-9))
         if kph > 0:
             x, _, _ = model.step(0.0, x, u, op, kph)
+        u = _model.kernel_inputs(u, op)  # the form the kernels take (per-blade rows or not)
         rem = phase - kph * model.dt
         if rem > 1e-12:
             x = self._partial(model, kph * model.dt, x, u, op, rem)[0]
@@ -363,8 +407,6 @@ class EC145Rotor(Fmi2Slave):
 
     def _config(self):
         """The ModelConfig of the parameters (ValueError naming the bad one)."""
-        from dataclasses import replace
-
         cfg = _config.model_config(self.model)
         if self.inflow_model:
             cfg = replace(cfg, inflow=self.inflow_model)  # validated by ModelConfig
@@ -397,11 +439,14 @@ class EC145Rotor(Fmi2Slave):
         for name in ("theta_0", "theta_1c", "theta_1s", "alpha_shaft", "lambda_i"):
             if getattr(self, name) == self._defaults[name]:
                 setattr(self, name, float(getattr(tr, name)))
-        op = _model.OperatingPoint(self.airspeed, self.alpha_shaft, self.lambda_i)
+        op = self._operating_point()
         ctx = tr.ctx
         if op.alpha_shaft_rad != tr.alpha_shaft or op.lambda_i != tr.lambda_i:
             ctx = sm.context(op, lam_total=None if cfg.inflow == "uniform" else tr.ctx.lam_total,
                              wake_influence=tr.ctx.infl, wake_lam_total=tr.ctx.wake_lam_total)
+        elif op.dissimilar:
+            # the pitch offsets change no inflow matrix: the trim's context with the offsets
+            ctx = replace(ctx, blade_pitch_offsets=op.blade_pitch_offsets_rad)
         self._station = sm
         self._ctx = ctx
         self._ctx_cache = {ctx.key(): ctx}
@@ -448,28 +493,44 @@ class EC145Rotor(Fmi2Slave):
             self._bufs = {("v", n): b}
         return b
 
+    def _operating_point(self):
+        return _model.OperatingPoint(self.airspeed, self.alpha_shaft, self.lambda_i,
+                                     tuple(float(getattr(self, n)) for n in PITCH_OFFSETS))
+
     def _inputs(self):
-        return np.array([self.theta_0, self.theta_1c, self.theta_1s, self.eta_4c, self.eta_4s])
+        return np.array([self.theta_0, self.theta_1c, self.theta_1s]
+                        + [getattr(self, n) for n in FLAP_INPUTS], dtype=float)
 
     def _limited_inputs(self):
+        """Inputs after the flap limit, in the kernels' form: the 1-D vector (4/rev flap only,
+        identical blades: the original code path) or per-blade rows."""
         u = self._u_buf
         u[0] = self.theta_0
         u[1] = self.theta_1c
         u[2] = self.theta_1s
         u[3] = self.eta_4c
         u[4] = self.eta_4s
-        amp = math.hypot(u[3], u[4])
+        u[5] = self.eta_3c
+        u[6] = self.eta_3s
+        u[7] = self.eta_5c
+        u[8] = self.eta_5s
+        # sum of the harmonic amplitudes: a bound on the peak deflection (equal to the 4/rev
+        # amplitude alone when the 3/rev and 5/rev commands are zero)
+        amp = math.hypot(u[3], u[4]) + math.hypot(u[5], u[6]) + math.hypot(u[7], u[8])
         sat = amp > self.flap_limit
         if sat:
-            u[3] *= self.flap_limit / amp
-            u[4] *= self.flap_limit / amp
+            f = self.flap_limit / amp
+            for k in range(3, 9):
+                u[k] *= f
             if not self.flap_saturated:
-                self.log(f"flap command {math.degrees(amp):.3f} deg exceeds flap_limit "
-                         f"{math.degrees(self.flap_limit):.3f} deg: saturated",
-                         fmi.Fmi2Status.warning)
+                self.log(f"flap command {math.degrees(amp):.3f} deg (sum of the 3/4/5-rev "
+                         f"amplitudes) exceeds flap_limit {math.degrees(self.flap_limit):.3f} "
+                         "deg: saturated", fmi.Fmi2Status.warning)
         elif self.flap_saturated:
             self.log("flap command back within flap_limit", fmi.Fmi2Status.ok)
         self.flap_saturated = sat
+        if self._op.dissimilar or u[5] != 0.0 or u[6] != 0.0 or u[7] != 0.0 or u[8] != 0.0:
+            return _kernel.per_blade_inputs(u, self._op.blade_pitch_offsets_rad)
         return u
 
     def _setup_tables(self):
@@ -480,7 +541,7 @@ class EC145Rotor(Fmi2Slave):
         self._s4 = np.sin(4.0 * psi)
         M = _harm.ripple_filter_length(N)
         self._w = np.convolve(np.ones(N), np.ones(M)) / (N * M)
-        self._u_buf = np.zeros(5)
+        self._u_buf = np.zeros(_kernel.N_INPUT)
         self._opa = self._op.as_array()
         self._bufs = {}
         op = self._op
@@ -603,8 +664,8 @@ class EC145Rotor(Fmi2Slave):
             "y": self._y.tolist(), "rotor": dict(self.rotor),
             "flap_saturated": self.flap_saturated, "failed": self.failed,
             "bad_inputs": sorted(self.bad_inputs),
-            "op": None if self._op is None else [self._op.speed_m_s, self._op.alpha_shaft_rad,
-                                                 self._op.lambda_i],
+            "op": None if self._op is None else (self._op.as_array().tolist()
+                                                 + list(self._op.blade_pitch_offsets_rad)),
             "steps_per_rev": None if self._model is None else self._model.steps_per_rev,
             "station": None if self._station is None else {
                 "G": self._ws.G.tolist(), "wtab": self._ws.wtab.tolist(),
@@ -629,7 +690,8 @@ class EC145Rotor(Fmi2Slave):
         self.failed = internal["failed"]
         self.bad_inputs = set(internal["bad_inputs"])
         if internal["op"] is not None:
-            self._op = _model.OperatingPoint(*internal["op"])
+            op = internal["op"]
+            self._op = _model.OperatingPoint(*op[:3], tuple(op[3:]) or (0.0,) * 4)
             params = _params.RotorParams(**self.rotor)
             if (self._model is None or self._model.params != params
                     or self._model.steps_per_rev != internal["steps_per_rev"]):
@@ -647,10 +709,11 @@ class EC145Rotor(Fmi2Slave):
             if sm is None or sm.config != cfg or sm.params != params:
                 sm = _vmodel.StationRotorModel(params, cfg, internal["steps_per_rev"])
                 self._ctx_cache = {}
-            key = (tuple(st["ctx"][0]),) + tuple(float(v) for v in st["ctx"][1:])
+            c = st["ctx"]
+            key = (tuple(c[0]), float(c[1]), float(c[2]), float(c[3]), tuple(c[4]))
             ctx = self._ctx_cache.get(key)
             if ctx is None:
-                op = _model.OperatingPoint(*key[0])
+                op = _model.OperatingPoint(*key[0], key[4])
                 ctx = sm.context(op, CT=key[2], lam_total=key[1], wake_lam_total=key[3])
                 self._ctx_cache[key] = ctx
             self._station = sm
