@@ -46,6 +46,23 @@ class Weights:
                           self.Wu * np.eye(2))
 
 
+#: Named weight sets of ``obc design --preset``.
+#:
+#: * ``paper``: eq. (14) as published (M = 1.5, wB = 0.1 rad/s, A = 0.4, Wu = 1e5 1/rad).  A
+#:   bounds the steady sensitivity |S(0)| <= gamma A (about 75 % reduction at best) and wB = 0.1
+#:   rad/s gives a 10 s loop.
+#: * ``tuned``: chosen on the identified models for speed and phase robustness together:
+#:   wB = 1 rad/s (crossover about 1.5 rad/s: a 90 % time of about 1.5 s; the one-revolution
+#:   Fourier window of the measured harmonics is a 0.08 s delay, so a faster loop loses the
+#:   phase margin that a flap actuator error eats), A = 0.05 (|S(0)| about 0.034: 96.6 %),
+#:   M = 1.5 (the paper's peak bound) and Wu = 3e3 1/rad, low enough that the effort weight
+#:   does not shape the loop (the flaps move hundredths of a degree).  Linear scan on the six
+#:   identified models: stable for an actuator phase error up to 91 / 89 / 87 deg at gain
+#:   0.5 / 1 / 2 (the paper's: 125 / 105 / 95 deg, with 10 s convergence).
+PRESETS = {"paper": Weights(),
+           "tuned": Weights(M=1.5, wB_rad_s=1.0, A=0.05, Wu=3e3)}
+
+
 def plant(model: MimoModel) -> control.StateSpace:
     """State-space realisation of an identified 2x2 model (N/rad), minimal."""
     num = [[list(model.elements[i][j].num) for j in range(2)] for i in range(2)]
@@ -64,6 +81,7 @@ class Design:
     weights: Weights
     design_speed_kt: float
     plant_order: int
+    preset: str | None = None
 
     @property
     def order(self) -> int:
@@ -76,7 +94,7 @@ class Design:
                 "gamma": self.gamma, "gamma_opt": self.gamma_opt,
                 "gamma_factor": self.gamma_factor, "order": self.order,
                 "plant_order": self.plant_order, "weights": asdict(self.weights),
-                "design_speed_kt": self.design_speed_kt}
+                "preset": self.preset, "design_speed_kt": self.design_speed_kt}
 
 
 def generalized_plant(G: control.StateSpace, w: Weights) -> control.StateSpace:

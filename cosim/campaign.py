@@ -149,8 +149,48 @@ def summarise(run, rev_s: float) -> dict:
     before = _whole_revolutions(run.time, t_end - 1.0, 1.0, rev_s)
     out["stable"] = bool(np.all(np.isfinite(amp)) and amp[post].mean()
                          <= 1.05 * amp[before].mean() + 1e-6)
+    out.update(load_figures(run, pre, post))
     out["log"] = run.meta.get("log")
     return out
+
+
+#: hub loads whose 4/rev amplitudes every summary reports (eq.-10 Fz, root-shear Fz_hub,
+#: in-plane forces, hub moments), when the rotor FMU has them
+LOAD_KEYS = ("Fz", "Fz_hub", "Fx", "Fy", "Mx", "My")
+
+
+def load_figures(run, pre: np.ndarray, post: np.ndarray, weights=None) -> dict:
+    """4/rev amplitudes of every hub load before engagement and at the end, and the vibration
+    index J = sum_k w_k (F_kc^2 + F_ks^2) of :func:`controller.hhc.vibration_index` (window
+    means of F_kc^2 + F_ks^2; default weights: forces 1, moments 1/R^2).
+
+    Returns
+    -------
+    dict
+        ``loads``: {name: {"baseline": N or N m, "closed_loop": ..., "reduction_percent"}},
+        ``J_baseline``, ``J_closed_loop`` (N^2), ``J_reduction_percent``; empty when the rotor
+        FMU lacks the harmonic outputs of a load of J.
+    """
+    from controller.hhc import DEFAULT_LOAD_WEIGHTS, LOAD_CHANNELS
+
+    w = dict(DEFAULT_LOAD_WEIGHTS, **(weights or {}))
+    loads, j = {}, {"pre": 0.0, "post": 0.0}
+    for k in LOAD_KEYS:
+        c, s_ = run.rotor.get(f"{k}_4c"), run.rotor.get(f"{k}_4s")
+        if c is None or s_ is None:
+            if k in LOAD_CHANNELS:
+                return {}
+            continue
+        sq = c * c + s_ * s_
+        b, e = float(np.sqrt(sq[pre]).mean()), float(np.sqrt(sq[post]).mean())
+        loads[k] = {"baseline": b, "closed_loop": e,
+                    "reduction_percent": 100.0 * (1.0 - e / b) if b > 1e-3 else None}
+        if k in LOAD_CHANNELS:
+            j["pre"] += w[k] * float(sq[pre].mean())
+            j["post"] += w[k] * float(sq[post].mean())
+    return {"loads": loads, "J_baseline": j["pre"], "J_closed_loop": j["post"],
+            "J_reduction_percent": 100.0 * (1.0 - j["post"] / j["pre"])
+            if j["pre"] > 1e-6 else None}
 
 
 def _log_name(speed_kt: float) -> str:
@@ -158,7 +198,8 @@ def _log_name(speed_kt: float) -> str:
 
 
 def run_condition(rotor_fmu: str, controller_fmu: str, speed_kt: float, duration: float,
-                  engage_time: float, log_dir: str | None, model: str = "paper") -> dict:
+                  engage_time: float, log_dir: str | None, model: str = "paper",
+                  options: dict | None = None) -> dict:
     """One closed-loop run and its summary, with FMUs and log folder on a shared file system.
 
     Parameters
@@ -173,6 +214,9 @@ def run_condition(rotor_fmu: str, controller_fmu: str, speed_kt: float, duration
         Folder of the CSV log and its JSON sidecar (``<speed>kt.csv``); None: no log.
     model : str
         The rotor FMU's ``model`` parameter.
+    options : dict, optional
+        More keyword arguments of :func:`cosim.master.run_closed_loop` (``loads``,
+        ``controller_params``, ``actuator``).
 
     Returns
     -------
@@ -183,7 +227,7 @@ def run_condition(rotor_fmu: str, controller_fmu: str, speed_kt: float, duration
 
     log = None if log_dir is None else Path(log_dir) / _log_name(speed_kt)
     run = run_closed_loop(rotor_fmu, controller_fmu, speed_kt, duration, engage_time,
-                          log_path=log, model=model)
+                          log_path=log, model=model, **(options or {}))
     run.meta["log"] = None if log is None else str(log)
     out = summarise(run, 2 * math.pi / run.meta["omega_rad_s"])
     out["status"] = "completed"
@@ -465,7 +509,7 @@ def run_shipped(rotor: FmuRef, rotor_data: bytes | None, controller: FmuRef,
                 controller_data: bytes | None, speed_kt: float, duration: float,
                 engage_time: float, log: bool, client_env: dict,
                 client_paths: tuple[str, str], share: str | None = None,
-                model: str = "paper") -> dict:
+                model: str = "paper", options: dict | None = None) -> dict:
     """One closed-loop run on a worker that shares nothing with the client.
 
     Parameters
@@ -489,6 +533,8 @@ def run_shipped(rotor: FmuRef, rotor_data: bytes | None, controller: FmuRef,
         fsspec URL: the log goes to ``<share>/runs/`` instead of back with the result.
     model : str
         The rotor FMU's ``model`` parameter.
+    options : dict, optional
+        As :func:`run_condition`.
 
     Returns
     -------
@@ -515,7 +561,7 @@ def run_shipped(rotor: FmuRef, rotor_data: bytes | None, controller: FmuRef,
         log_path = Path(tmp) / _log_name(speed_kt) if log else None
         try:
             run = run_closed_loop(rotor_path, ctrl_path, speed_kt, duration, engage_time,
-                                  log_path=log_path, model=model)
+                                  log_path=log_path, model=model, **(options or {}))
             row = summarise(run, 2 * math.pi / run.meta["omega_rad_s"])
             row["status"] = "completed"
             guids = (run.meta["rotor_guid"], run.meta["controller_guid"])
@@ -562,7 +608,7 @@ def campaign(rotor_fmu, controller_fmu, speeds, duration: float = 20.0,
              n_workers: int = 2, progress=print, *, ship: bool | None = None,
              share: str | None = None, on_failure: str = "raise", worker_retries: int = 1,
              check_versions: str = "strict", workers_timeout: float = 60.0,
-             model: str = "paper") -> list[dict]:
+             model: str = "paper", options: dict | None = None) -> list[dict]:
     """Run every speed as a Dask task; rows in the order of ``speeds``.
 
     Parameters
@@ -599,6 +645,11 @@ def campaign(rotor_fmu, controller_fmu, speeds, duration: float = 20.0,
         refuse to run on a worker whose packages or sources differ, unless "off".
     workers_timeout : float
         Seconds to wait for a first worker on ``scheduler``.
+    model : str
+        The rotor FMU's ``model`` parameter.
+    options : dict, optional
+        More keyword arguments of :func:`cosim.master.run_closed_loop` for every run
+        (``loads``, ``controller_params``).
 
     Returns
     -------
@@ -671,7 +722,7 @@ def campaign(rotor_fmu, controller_fmu, speeds, duration: float = 20.0,
                 futs[client.submit(run_shipped, refs[0][0], refs[0][1], refs[1][0],
                                    refs[1][1], v, duration, engage_time, log_dir is not None,
                                    env, (str(rotor_fmu), str(controller_fmu)), share,
-                                   model, pure=False, key=keys[i])] = i
+                                   model, options, pure=False, key=keys[i])] = i
         else:
             # LocalCluster workers share the client's working folder: paths as given (so the
             # sidecars read as before); an external scheduler without shipping: absolute paths
@@ -682,7 +733,7 @@ def campaign(rotor_fmu, controller_fmu, speeds, duration: float = 20.0,
                 futs[client.submit(run_condition, where(rotor_fmu), where(controller_fmu), v,
                                    duration, engage_time,
                                    None if log_dir is None else where(log_dir), model,
-                                   pure=False, key=keys[i])] = i
+                                   options, pure=False, key=keys[i])] = i
 
         def finish(f):
             i = futs[f]

@@ -156,9 +156,14 @@ def ensure_pipeline(steps_per_rev: int | None = None, targets=None) -> tuple[Pat
     return paths["rotor_fmu"], pipe.path("hinf_fmu")
 
 
-CONTROLLER_FMUS = {"hinf": "HinfController.fmu", "hhc": "HHCController.fmu"}
-CONTROLLER_ARTEFACTS = {"hinf": "hinf_fmu", "hhc": "hhc_fmu"}
-CONTROLLER_LABELS = {"hinf": "H-infinity", "hhc": "HHC"}
+def _controllers():
+    from cosim.controllers import CONTROLLERS
+
+    return CONTROLLERS
+
+
+CONTROLLER_ARTEFACTS = {k: c.artefact for k, c in _controllers().items()}
+CONTROLLER_LABELS = {k: c.label for k, c in _controllers().items()}
 
 
 def _run_substeps(steps_per_rev: int) -> int:
@@ -193,7 +198,8 @@ def cmd_run(args) -> int:
         done = int(30 * k / n)
         print(f"\r  [{'#' * done}{'.' * (30 - done)}] {100 * k / n:3.0f} %", end="", flush=True)
 
-    suffix = "_open" if args.no_control else ("" if args.controller == "hinf" else "_hhc")
+    suffix = ("_open" if args.no_control
+              else ("" if args.controller == "hinf" else f"_{args.controller}"))
     if args.model != "paper":
         suffix += f"_{args.model}"
     log_path = BUILD / "runs" / f"{args.speed:g}kt{suffix}.csv"
@@ -204,6 +210,7 @@ def cmd_run(args) -> int:
                               enabled=not args.no_control, log_path=log_path,
                               log_every=args.log_every, model=args.model, substeps=substeps,
                               rotor_params=rotor_params,
+                              controller_params=_controllers()[args.controller].params,
                               progress=bar if sys.stdout.isatty() else None)
     except CoSimInterrupted as exc:
         print(file=sys.stdout, flush=True)
@@ -455,16 +462,20 @@ def cmd_design(args) -> int:
     _check_speed(args.speed)
     _check_default_grid(args)
     t0 = time.perf_counter()
+    name = "controller" if args.preset == "paper" else f"controller_{args.preset}"
+    if args.out is None:
+        args.out = str(BUILD / f"{name}.json")
     if (_is_default(args.plants, BUILD / "plants.json")
             and _is_default(args.trim, BUILD / "trim.json")
-            and _is_default(args.out, BUILD / "controller.json")):
-        _pipeline(args).make("controller", design_speed_kt=args.speed)
+            and _is_default(args.out, BUILD / f"{name}.json")):
+        _pipeline(args).make(name, design_speed_kt=args.speed)
     else:
         plants = Path(args.plants)
         if not plants.exists():
             raise UsageError(f"{plants} missing: make it with 'obc identify --out {plants}'")
         read_json(plants, fix="fix it or pass another --plants")
-        doc = run(plants, Path(args.trim), Path(args.out), Path(args.figures), args.speed)
+        doc = run(plants, Path(args.trim), Path(args.out), Path(args.figures), args.speed,
+                  preset=args.preset)
         print_table(doc)
     print(f"wrote {args.out} and figures in {args.figures} ({time.perf_counter() - t0:.1f} s)")
     return 0
@@ -625,6 +636,140 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_robustness(args) -> int:
+    from cosim import robustness as rb
+    from cosim.pipeline import read_json
+    from cosim.plots_robustness import plot_grid, plot_monte_carlo
+
+    speeds = _check_speeds(args.speeds)
+    _check_times(args)
+    _check_positive_int(args.samples, "--samples")
+    if args.engage < 1.0:
+        raise UsageError(f"--engage {args.engage:g}: the baseline is the second before "
+                         f"engagement, so engage at 1 s or later")
+    _check_positive_int(args.workers, "--workers")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler, args.connect_timeout)
+    ctrls = list(dict.fromkeys(args.controllers))
+    arts = sorted({CONTROLLER_ARTEFACTS[c] for c in ctrls})
+    paths = _pipeline().ensure(["rotor_fmu", "trim", *arts])
+    trim = read_json(paths["trim"])
+    base = {c["speed_kt"]: math.hypot(c["Fz4c"], c["Fz4s"]) for c in trim["conditions"]}
+    missing = [v for v in speeds if v not in base]
+    if missing:
+        raise UsageError(f"--speeds {', '.join(f'{v:g}' for v in missing)}: not in "
+                         f"{paths['trim']} (add them with 'obc trim --speeds ...')")
+    if args.grid:
+        samples, spread, kind = rb.grid_samples(), None, "grid"
+    else:
+        spread, kind = rb.Spread(), "monte-carlo"
+        samples = rb.draw_samples(args.samples, args.seed, spread)
+    n = len(samples) * len(speeds) * len(ctrls)
+    print(f"robustness ({kind}): {len(samples)} samples x {len(speeds)} speed(s) x "
+          f"{len(ctrls)} controllers = {n} runs of {args.duration:g} s (engaged at "
+          f"{args.engage:g} s), seed {args.seed}")
+    t0 = time.perf_counter()
+    rows = rb.run_campaign(paths["rotor_fmu"], {c: paths[CONTROLLER_ARTEFACTS[c]]
+                                                for c in ctrls},
+                           speeds, samples, base, args.duration, args.engage,
+                           scheduler=args.scheduler, n_workers=args.workers)
+    wall = time.perf_counter() - t0
+    summary = rb.table(rows)
+    print(f"{'controller':>11} {'V [kt]':>6} {'stable':>7} {'red. med':>8} {'red. p10':>8} "
+          f"{'t90 med':>7} {'nominal':>8} {'max eta':>8}")
+
+    def f(x, fmt):
+        return "n/a" if x is None else format(x, fmt)
+
+    for r in summary:
+        print(f"{r['controller']:>11} {r['speed_kt']:6.0f} {r['stable_percent']:6.1f}% "
+              f"{f(r['reduction_median_percent'], '7.1f'):>8} "
+              f"{f(r['reduction_p10_percent'], '7.1f'):>8} {f(r['t90_median_s'], '7.2f'):>7} "
+              f"{f(r['nominal_reduction_percent'], '7.1f'):>8} "
+              f"{f(r['max_eta_deg'], '8.4f'):>8}")
+    out = Path(args.out or BUILD / ("robustness_grid.json" if args.grid else "robustness.json"))
+    doc = rb.document(rows, summary, spread, args.duration, args.engage, wall, kind)
+    doc["seed"] = args.seed
+    doc["samples_per_second"] = n / wall
+    _write_json(out, doc)
+    figs = Path(args.figures)
+    fig = plot_grid(rows, figs) if args.grid else plot_monte_carlo(rows, figs)
+    print(f"wrote {out} and {fig} ({wall:.0f} s, {n / wall:.2f} runs/s)")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from cosim import robustness as rb
+    from cosim.pipeline import read_json
+
+    speeds = _check_speeds(args.speeds)
+    _check_times(args)
+    if args.engage < 1.0:
+        raise UsageError(f"--engage {args.engage:g}: the baseline is the second before "
+                         f"engagement, so engage at 1 s or later")
+    ctrls = list(dict.fromkeys(args.controllers))
+    arts = sorted({CONTROLLER_ARTEFACTS[c] for c in ctrls})
+    paths = _pipeline().ensure(["rotor_fmu", "trim", *arts])
+    trim = read_json(paths["trim"])
+    base = {c["speed_kt"]: math.hypot(c["Fz4c"], c["Fz4s"]) for c in trim["conditions"]}
+    missing = [v for v in speeds if v not in base]
+    if missing:
+        raise UsageError(f"--speeds {', '.join(f'{v:g}' for v in missing)}: not in "
+                         f"{paths['trim']} (add them with 'obc trim --speeds ...')")
+    samples = rb.requirement_samples()
+    n = len(samples) * len(speeds) * len(ctrls)
+    print(f"verify {', '.join(ctrls)} against the robust-design requirements: "
+          f"{len(samples)} cases x {len(speeds)} speeds = {n} runs of {args.duration:g} s")
+    t0 = time.perf_counter()
+    rows = rb.run_campaign(paths["rotor_fmu"], {c: paths[CONTROLLER_ARTEFACTS[c]]
+                                                for c in ctrls},
+                           speeds, samples, base, args.duration, args.engage,
+                           scheduler=args.scheduler, n_workers=args.workers)
+    wall = time.perf_counter() - t0
+    table = rb.verify(rows)
+
+    def f(x, fmt):
+        return "n/a" if x is None else format(x, fmt)
+
+    print(f"{'controller':>11} {'V [kt]':>6} {'nominal':>8} {'t90 [s]':>7} {'phase 85':>8} "
+          f"{'K_th 40':>7} {'noise':>6} {'peak':>6} {'max eta':>8}  failed")
+    for r in table:
+        failed = [k for k, ok in r["checks"].items() if ok is False]
+        print(f"{r['controller']:>11} {r['speed_kt']:6.0f} "
+              f"{f(r['nominal_reduction_percent'], '7.2f'):>8} {f(r['t90_s'], '7.2f'):>7} "
+              f"{sum(r['phase_cases_stable'])}/{len(r['phase_cases_stable']):<6} "
+              f"{f(r['detuned_min_reduction_percent'], '6.1f'):>7} "
+              f"{f(r['noise_loss_points'], '5.2f'):>6} {f(r['peak_over_baseline'], '6.3f'):>6} "
+              f"{f(r['max_eta_deg'], '8.4f'):>8}  {'; '.join(failed) or '-'}")
+    out = Path(args.out)
+    _write_json(out, {"description": "Robust-design requirements (issue 16) per controller and "
+                                     "speed on the nonlinear rotor FMU; cases in 'cases', runs "
+                                     "in 'results'.",
+                      "cases": [{"name": n, "change": c} for n, c in rb.REQUIREMENT_CASES],
+                      "duration_s": args.duration, "engage_time_s": args.engage,
+                      "wall_s": wall, "verification": table, "results": rows})
+    print(f"wrote {out} ({wall:.0f} s)")
+    return 0
+
+
+def cmd_margins(args) -> int:
+    from cosim.margins import print_summary, run
+
+    name = "controller" if args.controller == "hinf" else "controller_tuned"
+    arts = ["plants", name] + (["rotor_fmu", CONTROLLER_ARTEFACTS[args.controller]]
+                               if args.nonlinear else [])
+    paths = _pipeline().ensure(arts)
+    out = Path(args.out or BUILD / f"robust_{args.controller}.json")
+    fig_dir = Path(args.figures) / f"robust_{args.controller}"
+    t0 = time.perf_counter()
+    res = run(paths["plants"], paths[name], out, fig_dir,
+              rotor_fmu=paths.get("rotor_fmu"),
+              controller_fmu=paths.get(CONTROLLER_ARTEFACTS[args.controller]))
+    print_summary(res)
+    print(f"wrote {out} and figures in {fig_dir} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
 def _default_speeds():
     from fmu_rotor.trim import TRIM_SPEEDS_KT
 
@@ -660,8 +805,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engage", type=float, default=7.0, metavar="S",
                    help="controller engagement time (default %(default)s)")
     p.add_argument("--no-control", action="store_true", help="open loop (controller disabled)")
-    p.add_argument("--controller", choices=("hinf", "hhc"), default="hinf",
-                   help="H-infinity (default) or classical HHC controller FMU")
+    p.add_argument("--controller", choices=tuple(_controllers()), default="hinf",
+                   help="hinf: H-infinity with the paper's weights (default); hinf-tuned: "
+                   "H-infinity with the tuned weights; hhc: classical HHC, T fixed; hhc-rls: "
+                   "HHC with T identified online")
     p.add_argument("--log-every", type=int, default=1, metavar="N",
                    help="log every N-th communication point (1/16 revolution each; default 1)")
     p.add_argument("--model", default="paper", choices=sorted(MODEL_NAMES),
@@ -697,9 +844,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("design",
                        help="H-infinity design on the 60 kt model -> build/controller.json")
     p.add_argument("--speed", type=float, default=60.0, metavar="KT", help="design speed")
+    p.add_argument("--preset", choices=("paper", "tuned"), default="paper",
+                   help="weights: paper (eq. 14, default, reproduces the paper) or tuned "
+                   "(fast and phase-robust; see controller.hinf.PRESETS)")
     p.add_argument("--plants", default=str(BUILD / "plants.json"))
     p.add_argument("--trim", default=str(BUILD / "trim.json"))
-    p.add_argument("--out", default=str(BUILD / "controller.json"))
+    p.add_argument("--out", default=None,
+                   help="default build/controller.json (paper) or build/controller_<preset>.json")
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_design)
 
@@ -752,6 +903,54 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(BUILD / "compare.json"))
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("robustness", help="Monte-Carlo robustness of the controllers on the "
+                       "nonlinear rotor (Dask) -> build/robustness.json, figure")
+    p.add_argument("--samples", type=int, default=50, metavar="N",
+                   help="samples per controller and speed (sample 0 nominal; default "
+                   "%(default)s)")
+    p.add_argument("--speeds", type=float, nargs="+", default=[100.0], metavar="KT")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--controllers", nargs="+", default=list(_controllers()),
+                   choices=tuple(_controllers()), metavar="NAME",
+                   help="default: all of " + ", ".join(_controllers()))
+    p.add_argument("--grid", action="store_true",
+                   help="instead of random draws, map stability over actuator gain (0.5..2) x "
+                   "phase error (-180..165 deg) on the nominal rotor -> "
+                   "build/robustness_grid.json")
+    p.add_argument("--duration", type=float, default=60.0, metavar="S",
+                   help="simulated seconds per run (long enough for the slowest closed-loop "
+                   "mode; default %(default)s)")
+    p.add_argument("--engage", type=float, default=2.0, metavar="S")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S")
+    p.add_argument("--workers", type=int, default=2, metavar="N")
+    p.add_argument("--out", default=None)
+    p.add_argument("--figures", default=str(BUILD / "figures"))
+    p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("margins", help="disk margins, mu and order reduction of an "
+                       "H-infinity controller -> build/robust_<controller>.json, figures")
+    p.add_argument("--controller", choices=("hinf", "hinf-tuned"), default="hinf")
+    p.add_argument("--nonlinear", action="store_true",
+                   help="also check the reduced controller on the nonlinear rotor FMU at every "
+                   "speed (builds a controller FMU per order tried)")
+    p.add_argument("--out", default=None)
+    p.add_argument("--figures", default=str(BUILD / "figures"))
+    p.set_defaults(func=cmd_margins)
+
+    p = sub.add_parser("verify", help="check controllers against the robust-design "
+                       "requirements on the nonlinear rotor -> build/verify.json")
+    p.add_argument("--controllers", nargs="+", default=list(_controllers()),
+                   choices=tuple(_controllers()), metavar="NAME",
+                   help="default: all of " + ", ".join(_controllers()))
+    p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
+    p.add_argument("--duration", type=float, default=40.0, metavar="S")
+    p.add_argument("--engage", type=float, default=2.0, metavar="S")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    p.add_argument("--workers", type=int, default=2, metavar="N")
+    p.add_argument("--out", default=str(BUILD / "verify.json"))
+    p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority; with "
                        "--model the vibration table -> build/vibration_<model>.json")

@@ -8,7 +8,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from controller.hinf import design, evaluate, loops, plant
+from controller.hinf import PRESETS, design, evaluate, loops, plant
 from controller.plants import load_models
 
 
@@ -18,12 +18,18 @@ def _baselines(trim_path: Path) -> dict[float, np.ndarray]:
 
 
 def run(plants_path: Path, trim_path: Path, out: Path, fig_dir: Path,
-        design_speed_kt: float = 60.0, progress=print) -> dict:
+        design_speed_kt: float = 60.0, progress=print, preset: str = "paper") -> dict:
+    """Design with the weights of ``preset`` (:data:`controller.hinf.PRESETS`) on the model
+    identified at ``design_speed_kt``, evaluate it on every model, write ``out`` and the
+    figures (``hinf_*.png``; ``hinf_<preset>_*.png`` for another preset)."""
+    if preset not in PRESETS:
+        raise ValueError(f"preset: must be one of {', '.join(PRESETS)}, got {preset!r}")
     models = load_models(plants_path)
     by_speed = {m.speed_kt: m for m in models}
     if design_speed_kt not in by_speed:
         raise ValueError(f"no identified model at {design_speed_kt:g} kt in {plants_path}")
-    d = design(by_speed[design_speed_kt])
+    d = design(by_speed[design_speed_kt], PRESETS[preset])
+    d.preset = preset
     base = _baselines(trim_path)
     # hover has no baseline 4/rev: evaluate its reduction for the 100 kt baseline direction
     ref = base.get(100.0, np.array([1.0, 0.0]))
@@ -40,11 +46,11 @@ def run(plants_path: Path, trim_path: Path, out: Path, fig_dir: Path,
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=1) + "\n")
     fig_dir.mkdir(parents=True, exist_ok=True)
-    _figures(models, d, ref, fig_dir)
+    _figures(models, d, ref, fig_dir, "hinf" if preset == "paper" else f"hinf_{preset}")
     return doc
 
 
-def _figures(models, d, ref, fig_dir: Path) -> None:
+def _figures(models, d, ref, fig_dir: Path, stem: str = "hinf") -> None:
     """``hinf_sigma.png`` (singular values of S, T, L = G K and K S of the one controller on
     every identified model, with the performance bound gamma/|Wp|) and
     ``hinf_disturbance_steps.png`` (linear responses to output-disturbance steps)."""
@@ -84,10 +90,11 @@ def _figures(models, d, ref, fig_dir: Path) -> None:
                     label=f"bound γ/|Wp| (γ = {d.gamma:.3f})")
     for a in ax.ravel():
         a.legend(fontsize=6, ncol=2)
-    fig.suptitle("H-infinity controller (designed at 60 kt) on every identified model: "
-                 "singular values", fontsize=10)
+    fig.suptitle(f"H-infinity controller ({d.preset or 'paper'} weights, designed at "
+                 f"{d.design_speed_kt:g} kt) on every identified model: singular values",
+                 fontsize=10)
     fig.tight_layout()
-    fig.savefig(fig_dir / "hinf_sigma.png", dpi=110)
+    fig.savefig(fig_dir / f"{stem}_sigma.png", dpi=110)
     plt.close(fig)
     # output-disturbance steps of 10 % of the 100 kt baseline amplitude on each output
     amp = 0.1 * np.linalg.norm(ref)
@@ -118,7 +125,7 @@ def _figures(models, d, ref, fig_dir: Path) -> None:
         a.grid(alpha=0.3)
         a.legend(fontsize=6, ncol=2)
     fig.tight_layout()
-    fig.savefig(fig_dir / "hinf_disturbance_steps.png", dpi=110)
+    fig.savefig(fig_dir / f"{stem}_disturbance_steps.png", dpi=110)
     plt.close(fig)
 
 

@@ -195,21 +195,34 @@ def build_rotor_fmu(dest_dir: Path, trim_path: Path | None = None) -> Path:
                   ROTOR_MAX_STEP_REVOLUTIONS * RotorParams().period_s)
 
 
-def build_controller_fmu(dest_dir: Path, controller_path: Path) -> Path:
-    """Build ``HinfController.fmu`` (a C FMU, see :mod:`cosim.cfmu`) from a ``controller.json``."""
+def build_controller_fmu(dest_dir: Path, controller_path: Path,
+                         model_identifier: str = "HinfController") -> Path:
+    """Build ``<model_identifier>.fmu`` (a C FMU, see :mod:`cosim.cfmu`) from a controller
+    document (``controller.json``, ``controller_tuned.json``, ...)."""
     from cosim.cfmu import build_hinf_fmu
 
-    return build_hinf_fmu(dest_dir, controller_path)
+    if model_identifier == "HinfController":
+        return build_hinf_fmu(dest_dir, controller_path)
+    return build_hinf_fmu(dest_dir, controller_path, model_identifier=model_identifier)
 
 
 def build_hhc_fmu(dest_dir: Path, plants_path: Path, design_speed_kt: float = 60.0) -> Path:
-    """Build ``HHCController.fmu``; its T-matrix is the DC gain of the identified model."""
-    from controller.hhc import t_matrix
-    from controller.plants import load_models
+    """Build ``HHCController.fmu``; its T-matrices are the DC gains of the models identified at
+    ``design_speed_kt``: the 2x2 one, and the all-loads one (``T_all``, for ``loads = "all"``)
+    when ``plants_path`` has a ``mimo`` entry."""
+    from controller.hhc import t_matrix, tmatrix_document
+    from controller.plants import load_mimo_models, load_models
 
     model = [m for m in load_models(plants_path) if m.speed_kt == design_speed_kt][0]
-    tmatrix = json.dumps({"T": t_matrix(model).tolist(), "units": "N/rad",
-                          "design_speed_kt": design_speed_kt, "source": str(plants_path)})
+    extra = {}
+    if "mimo" in json.loads(Path(plants_path).read_text()):
+        mimo = [m for m in load_mimo_models(plants_path) if m.speed_kt == design_speed_kt]
+        if mimo:
+            extra = {"T_all": t_matrix(mimo[0]), "outputs": mimo[0].outputs,
+                     "inputs": mimo[0].inputs}
+    doc = tmatrix_document(t_matrix(model), **extra, design_speed_kt=design_speed_kt,
+                           source=str(plants_path))
+    tmatrix = json.dumps(doc)
     return _build(dest_dir, "HHCController", "HHCController", "hhcctrl_fmu.py",
                   {"hhcctrl_support.py": SLAVES / "fmi_support.py",
                    "hhcctrl_core.py": ROOT / "controller" / "hhc.py",

@@ -19,6 +19,7 @@ import signal
 import subprocess
 import threading
 import time as _time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,6 +33,71 @@ from fmu_rotor.trim import KNOT
 #: per 4/rev period in the logged Fz(t)
 DEFAULT_SUBSTEPS = 4
 CONTROLLER_OUTPUTS = ("eta_4c", "eta_4s", "saturated", "engaged")
+#: measured harmonics and flap commands between the FMUs, per control problem (``loads``)
+MEASUREMENTS = {"fz": ("Fz_4c", "Fz_4s"),
+                "all": ("Fx_4c", "Fx_4s", "Fy_4c", "Fy_4s", "Fz_4c", "Fz_4s",
+                        "Mx_4c", "Mx_4s", "My_4c", "My_4s")}
+COMMANDS = {"fz": ("eta_4c", "eta_4s"),
+            "all": ("eta_3c", "eta_3s", "eta_4c", "eta_4s", "eta_5c", "eta_5s")}
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """What happens to the flap commands between the controller and the rotor FMU, and to
+    the measured harmonics between the rotor and the controller: the modelling errors of a
+    robustness study.  The default is the ideal link (commands and measurements passed as
+    they are, bit for bit).
+
+    Attributes
+    ----------
+    gain : float
+        Flap actuator gain error g (1: none), > 0.
+    phase_rad : float
+        Flap actuator phase lag phi [rad] of every harmonic pair: the rotor receives
+        ``(eta_nc, eta_ns) = g R(phi) (eta_nc, eta_ns)_commanded`` with R the rotation, i.e.
+        the flap ``eta_nc cos(n psi - phi) + eta_ns sin(n psi - phi)`` (positive: lag).
+    delay_s : float
+        Transport delay of the flap commands [s], >= 0, applied as whole communication
+        steps (rounded to the nearest).
+    noise_N : float
+        Standard deviation of white Gaussian noise added to each measured harmonic at every
+        communication point [N, or N m for moments], >= 0.
+    noise_seed : int
+        Seed of that noise (``numpy.random.default_rng``).
+    """
+
+    gain: float = 1.0
+    phase_rad: float = 0.0
+    delay_s: float = 0.0
+    noise_N: float = 0.0
+    noise_seed: int = 0
+
+    def __post_init__(self):
+        _finite("actuator gain", self.gain, 0.0, strict=True)
+        _finite("actuator phase_rad", self.phase_rad)
+        _finite("actuator delay_s", self.delay_s, 0.0)
+        _finite("measurement noise_N", self.noise_N, 0.0)
+        if isinstance(self.noise_seed, bool) or int(self.noise_seed) != self.noise_seed:
+            raise ValueError(f"noise_seed: must be an integer, got {self.noise_seed!r}")
+
+    @property
+    def ideal(self) -> bool:
+        return (self.gain == 1.0 and self.phase_rad == 0.0 and self.delay_s == 0.0
+                and self.noise_N == 0.0)
+
+    def matrix(self, n_commands: int) -> np.ndarray:
+        """g R(phi) on every (cos, sin) pair of the commands."""
+        c, s = math.cos(self.phase_rad), math.sin(self.phase_rad)
+        block = self.gain * np.array([[c, -s], [s, c]])
+        return np.kron(np.eye(n_commands // 2), block)
+
+    def delay_steps(self, h: float) -> int:
+        return int(round(self.delay_s / h))
+
+    def as_dict(self) -> dict:
+        return {"gain": self.gain, "phase_deg": math.degrees(self.phase_rad),
+                "delay_s": self.delay_s, "noise_N": self.noise_N,
+                "noise_seed": int(self.noise_seed)}
 
 
 class CoSimError(RuntimeError):
@@ -165,6 +231,8 @@ class Run:
     step: float
     engage_time: float
     meta: dict = field(default_factory=dict)
+    commands: dict = field(default_factory=dict)  #: controller outputs by name (rad)
+    flags: dict = field(default_factory=dict)  #: controller ``saturated``, ``engaged`` (0/1)
 
     def amplitude(self) -> np.ndarray:
         """|Fz_4| = sqrt(Fz_4c^2 + Fz_4s^2) from the rotor FMU's harmonic outputs."""
@@ -185,11 +253,21 @@ def _git_version() -> str:
         return "unknown"
 
 
-def rotor_logged_names(slave: Slave) -> list[str]:
+def rotor_logged_names(slave: Slave, loads: str = "fz") -> list[str]:
     """All outputs of the rotor FMU plus its flap inputs (Real variables only)."""
     names = [v.name for v in slave.md.modelVariables
              if v.causality == "output" and v.type == "Real"]
-    return names + ["eta_4c", "eta_4s", "theta_0", "theta_1c", "theta_1s"]
+    return names + list(COMMANDS[loads]) + ["theta_0", "theta_1c", "theta_1s"]
+
+
+def _check_ports(rotor: Slave, ctrl: Slave, loads: str) -> None:
+    """The variables the ``loads`` problem connects must exist on both FMUs."""
+    for slave, label, want in ((rotor, "rotor", MEASUREMENTS[loads] + COMMANDS[loads]),
+                               (ctrl, "controller", MEASUREMENTS[loads] + COMMANDS[loads])):
+        missing = [n for n in want if n not in slave.vars]
+        if missing:
+            raise CoSimError(label, 0.0, f"loads={loads!r} connects {', '.join(missing)}, "
+                             f"which this FMU ({slave.md.modelName}) does not have", None)
 
 
 def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration: float = 20.0,
@@ -197,7 +275,8 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
                     substeps: int = DEFAULT_SUBSTEPS, log_path: Path | None = None,
                     log_every: int = 1, controller_params: dict | None = None,
                     progress=None, model: str = "paper",
-                    rotor_params: dict | None = None) -> Run:
+                    rotor_params: dict | None = None, loads: str = "fz",
+                    actuator: Actuator | None = None) -> Run:
     """Run the loop; ``substeps`` rotor integration steps per communication step.
 
     Parameters
@@ -226,6 +305,13 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
         ``progress(k, n)`` about 20 times per run.
     model : str
         The rotor FMU's ``model`` parameter (``paper``, ``vibration``, a sub-model).
+    loads : {"fz", "all"}
+        The control problem: "fz" connects Fz_4c, Fz_4s -> eta_4c, eta_4s (the paper's);
+        "all" the 4/rev cos/sin of Fx, Fy, Fz, Mx, My -> the 3, 4 and 5/rev flap harmonics
+        (:data:`MEASUREMENTS`, :data:`COMMANDS`).
+    actuator : Actuator, optional
+        Gain, phase and delay errors of the flap commands and noise on the measurements
+        between the FMUs (default: the ideal link).
 
     Returns
     -------
@@ -244,12 +330,18 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
         the log is flushed and its sidecar marked ``interrupted``.
     """
     validate_run_arguments(speed_kt, duration, engage_time, substeps, log_every)
+    if loads not in MEASUREMENTS:
+        raise ValueError(f"loads: must be one of {', '.join(MEASUREMENTS)}, got {loads!r}")
+    actuator = Actuator() if actuator is None else actuator
+    meas, cmds = MEASUREMENTS[loads], COMMANDS[loads]
+    ctrl_cols = cmds + ("saturated", "engaged")
     substeps, log_every = int(substeps), int(log_every)
     log_path = None if log_path is None else Path(log_path)
     rotor_values = {"airspeed": float(speed_kt) * KNOT, **(rotor_params or {})}
     if model != "paper":
         rotor_values["model"] = model
     with Slave(rotor_fmu, "rotor") as rotor, Slave(controller_fmu, "controller") as ctrl:
+        _check_ports(rotor, ctrl, loads)
         _initialize(rotor, "rotor", (ctrl,), **rotor_values)
         _initialize(ctrl, "controller", (rotor,), engage_time=engage_time, enabled=enabled,
                     **(controller_params or {}))
@@ -259,7 +351,7 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
                              f"initialisation; it logged: {_fmu_said(rotor, 'nothing', (ctrl,))}",
                              None)
         n = int(math.floor(duration / h + 1e-9))
-        names = rotor_logged_names(rotor)
+        names = rotor_logged_names(rotor, loads)
         meta = {"speed_kt": speed_kt, "model": model, "duration_s": n * h,
                 "communication_step_s": h,
                 "omega_rad_s": rotor.get("rotor.omega_rad_s"),
@@ -273,24 +365,30 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
                                                     "alpha_shaft", "lambda_i")},
                 "controller_model": ctrl.md.modelName,
                 "controller_gamma": ctrl.get("gamma") if "gamma" in ctrl.vars else None,
+                "loads": loads, "actuator": actuator.as_dict(),
                 "git_version": _git_version(),
                 "started": _time.strftime("%Y-%m-%dT%H:%M:%S%z"), "status": "running"}
         time = h * np.arange(n + 1)
         nr = len(names)
-        data = np.full((n + 1, 1 + nr + len(CONTROLLER_OUTPUTS)), np.nan)
+        nc = len(cmds)
+        data = np.full((n + 1, 1 + nr + len(ctrl_cols)), np.nan)
         data[:, 0] = time
         rotor_out = rotor.real_port(names)
-        ctrl_out = ctrl.real_port(["eta_4c", "eta_4s"])
-        ctrl_in = ctrl.real_port(["Fz_4c", "Fz_4s"])
-        rotor_in = rotor.real_port(["eta_4c", "eta_4s"])
+        ctrl_out = ctrl.real_port(list(cmds))
+        ctrl_in = ctrl.real_port(list(meas))
+        rotor_in = rotor.real_port(list(cmds))
+        ideal = actuator.ideal
+        act = actuator.matrix(nc)
+        lag = deque([np.zeros(nc)] * actuator.delay_steps(h))
+        rng = np.random.default_rng(int(actuator.noise_seed))
         ctrl_flags = ctrl.bool_port(["saturated", "engaged"])
         csv = None
         written = 0
 
         def record(k, eta=None):
             data[k, 1:1 + nr] = rotor_out.get()
-            data[k, 1 + nr:3 + nr] = ctrl_out.get() if eta is None else eta
-            data[k, 3 + nr:] = ctrl_flags.get()
+            data[k, 1 + nr:1 + nr + nc] = ctrl_out.get() if eta is None else eta
+            data[k, 1 + nr + nc:] = ctrl_flags.get()
 
         def flush(upto):
             nonlocal written
@@ -306,19 +404,26 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
             if log_path is not None:
                 log_path.parent.mkdir(parents=True, exist_ok=True)
                 csv = _start_log(log_path, ["time"] + names
-                                 + ["controller." + c for c in CONTROLLER_OUTPUTS])
+                                 + ["controller." + c for c in ctrl_cols])
                 _write_meta(log_path, meta)
             try:
                 record(0)
-                i_fz = (1 + names.index("Fz_4c"), 1 + names.index("Fz_4s"))
+                i_meas = [1 + names.index(m) for m in meas]
                 for k in range(n):
                     if stop[0]:
                         break
                     t = time[k]
-                    ctrl_in.set((data[k, i_fz[0]], data[k, i_fz[1]]))
+                    y = data[k, i_meas]
+                    if actuator.noise_N > 0.0:
+                        y = y + actuator.noise_N * rng.standard_normal(y.size)
+                    ctrl_in.set(y)
                     _step(ctrl, "controller", t, h, log_path, (rotor,))
                     eta = ctrl_out.get()
-                    rotor_in.set(eta)
+                    if ideal:
+                        rotor_in.set(eta)
+                    else:
+                        lag.append(np.array(eta, dtype=float))  # get() returns a view
+                        rotor_in.set(act @ lag.popleft())
                     _step(rotor, "rotor", t, h, log_path, (ctrl,))
                     record(k + 1, eta)
                     done = k + 1
@@ -344,7 +449,10 @@ def run_closed_loop(rotor_fmu, controller_fmu, speed_kt: float = 100.0, duration
                     meta["finished"] = _time.strftime("%Y-%m-%dT%H:%M:%S%z")
                     _write_meta(log_path, meta)
     log = {name: data[:, 1 + i] for i, name in enumerate(names)}
-    run = Run(time, log, data[:, 1 + nr], data[:, 2 + nr], h, engage_time, meta)
+    commands = {c: data[:, 1 + nr + i] for i, c in enumerate(cmds)}
+    flags = {c: data[:, 1 + nr + nc + i] for i, c in enumerate(ctrl_cols[nc:])}
+    run = Run(time, log, commands["eta_4c"], commands["eta_4s"], h, engage_time, meta,
+              commands, flags)
     if meta["status"] == "interrupted":
         raise CoSimInterrupted(run, meta["interrupted_at_s"], log_path)
     return run

@@ -78,6 +78,11 @@ GRAPH: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
                    ("controller/hinf.py", "controller/plants.py", "cosim/design.py")),
     "hinf_fmu": ("HinfController.fmu", ("controller",),
                  ("cosim/cfmu/*.py", "cosim/cfmu/*.c", "cosim/cfmu/*.h", "cosim/fmu_build.py")),
+    "controller_tuned": ("controller_tuned.json", ("plants", "trim"),
+                         ("controller/hinf.py", "controller/plants.py", "cosim/design.py")),
+    "hinf_tuned_fmu": ("HinfControllerTuned.fmu", ("controller_tuned",),
+                       ("cosim/cfmu/*.py", "cosim/cfmu/*.c", "cosim/cfmu/*.h",
+                        "cosim/fmu_build.py")),
     "hhc_fmu": ("HHCController.fmu", ("plants",),
                 ("controller/hhc.py", "controller/plants.py", "cosim/slaves/*.py",
                  "cosim/fmu_build.py", "cosim/cshim/*.py", "cosim/cshim/*.c",
@@ -87,9 +92,10 @@ ORDER = tuple(GRAPH)
 #: what a human calls each step in the progress lines
 TITLES = {"trim": "trim", "rotor_fmu": "rotor FMU", "plants": "identification",
           "controller": "H-infinity design", "hinf_fmu": "H-infinity controller FMU",
-          "hhc_fmu": "HHC controller FMU"}
+          "hhc_fmu": "HHC controller FMU", "controller_tuned": "H-infinity design (tuned)",
+          "hinf_tuned_fmu": "H-infinity controller FMU (tuned)"}
 #: JSON artefacts a user may edit by hand (kept when valid, downstream remade)
-EDITABLE = ("trim", "plants", "controller")
+EDITABLE = ("trim", "plants", "controller", "controller_tuned")
 #: allowed RK4 steps per revolution (the rotor FMU's bounds)
 STEPS_PER_REV_RANGE = (8, 2048)
 
@@ -292,7 +298,9 @@ class Pipeline:
                 "rotor_fmu": {},
                 "plants": {"speeds_kt": list(self.speeds_kt), "model": "paper"},
                 "controller": {"design_speed_kt": self.design_speed_kt},
-                "hinf_fmu": {},
+                "controller_tuned": {"design_speed_kt": self.design_speed_kt,
+                                     "preset": "tuned"},
+                "hinf_fmu": {}, "hinf_tuned_fmu": {},
                 "hhc_fmu": {"design_speed_kt": self.design_speed_kt}}[name]
 
     def inputs(self, name: str, settings: dict | None = None) -> dict:
@@ -563,6 +571,14 @@ class Pipeline:
                         "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]))",
                         str(self.path("controller").resolve()))
 
+    def _make_hinf_tuned_fmu(self) -> None:
+        read_json(self.path("controller_tuned"))
+        self._build_fmu("hinf_tuned_fmu", "import sys; from pathlib import Path; "
+                        "from cosim.fmu_build import build_controller_fmu; "
+                        "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]), "
+                        "'HinfControllerTuned')",
+                        str(self.path("controller_tuned").resolve()))
+
     def _make_hhc_fmu(self) -> None:
         self._build_fmu("hhc_fmu", "import sys; from pathlib import Path; "
                         "from cosim.fmu_build import build_hhc_fmu; "
@@ -584,17 +600,23 @@ class Pipeline:
         self._stamp("plants", {"speeds_kt": sorted(float(v) for v in speeds),
                                "model": "paper"})
 
-    def _make_controller(self, design_speed_kt=None) -> None:
+    def _make_controller(self, design_speed_kt=None, preset="paper") -> None:
         from cosim.design import print_table, run
 
+        name = "controller" if preset == "paper" else f"controller_{preset}"
         v = self.design_speed_kt if design_speed_kt is None else float(design_speed_kt)
         with tempfile.TemporaryDirectory(prefix=".tmp-controller-", dir=self.build) as tmp:
-            out = Path(tmp) / "controller.json"
-            doc = run(self.path("plants"), self.path("trim"), out, self.figures, v)
+            out = Path(tmp) / self.path(name).name
+            doc = run(self.path("plants"), self.path("trim"), out, self.figures, v,
+                      preset=preset)
             if self.progress is not None:
                 print_table(doc)
-            os.replace(out, self.path("controller"))
-        self._stamp("controller", {"design_speed_kt": v})
+            os.replace(out, self.path(name))
+        self._stamp(name, {"design_speed_kt": v} if preset == "paper"
+                    else {"design_speed_kt": v, "preset": preset})
+
+    def _make_controller_tuned(self, design_speed_kt=None) -> None:
+        self._make_controller(design_speed_kt, preset="tuned")
 
 
 def clean_stamps(build: Path) -> None:

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-CONTROLLER_LABELS = {"hinf": "H-infinity", "hhc": "HHC"}
+from cosim.controllers import CONTROLLERS
+
+CONTROLLER_LABELS = {k: c.label for k, c in CONTROLLERS.items()}
 #: revolutions shown in the zoom panel of Fz(t)
 ZOOM_REVOLUTIONS = 3
 

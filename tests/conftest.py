@@ -71,6 +71,24 @@ def controller_fmu(tmp_path_factory, hinf_design, fmu_dir):
 
 
 @pytest.fixture(scope="session")
+def tuned_design(rotor_models):
+    from controller.hinf import PRESETS, design
+
+    return design([m for m in rotor_models if m.speed_kt == 60.0][0], PRESETS["tuned"])
+
+
+@pytest.fixture(scope="session")
+def tuned_fmu(tmp_path_factory, tuned_design):
+    """HinfControllerTuned.fmu of the session's tuned design."""
+    from cosim.fmu_build import build_controller_fmu
+
+    d = tmp_path_factory.mktemp("tuned")
+    path = d / "controller_tuned.json"
+    path.write_text(json.dumps(tuned_design.to_json()))
+    return build_controller_fmu(d, path, "HinfControllerTuned")
+
+
+@pytest.fixture(scope="session")
 def hhc_fmu(tmp_path_factory, rotor_records, rotor_models, fmu_dir):
     """HHCController.fmu with the T-matrix of the session's 60 kt model."""
     from controller.plants import plants_json
