@@ -1,6 +1,7 @@
 """The H-infinity controller as a C FMU (FMI 2.0 co-simulation), generated from a design.
 
-The controller is linear and small (18 states), so it needs no Python at run time: a plain C
+The controller is linear and small (18 states for the paper's 2x2, 30 for the 10x6 all-loads
+problem), so it needs no Python at run time: a plain C
 FMU loads in any FMI tool without an interpreter and costs about a microsecond per FMI call,
 against 4-10 us through pythonfmu.  The sources are
 
@@ -8,13 +9,22 @@ against 4-10 us through pythonfmu.  The sources are
   flap limit with anti-windup), no FMI;
 * ``hinfctrl_fmi2.c``: the FMI 2.0 plumbing (calling sequence, values, logging, FMU state);
 * ``hinfctrl_config.h``: generated here from ``controller.json`` and
-  :data:`cosim.slaves.fmi_support.CONTROLLER_INTERFACE`: GUID, value references, start values,
-  the matrices (as ``repr`` of the doubles: bit-exact), gamma.
+  :data:`cosim.slaves.fmi_support.CONTROLLER_INTERFACE`: GUID, sizes, value references, start
+  values, the matrices (as ``repr`` of the doubles: bit-exact), gamma, the harmonic groups of
+  the flap limit.
+
+The channels are the controller's ``"inputs"`` / ``"outputs"`` name lists (plant outputs, N or
+N.m / flap harmonics, rad); without them, the paper's ``Fz_4c, Fz_4s -> eta_4c, eta_4s`` with
+exactly the variables of :data:`~cosim.slaves.fmi_support.CONTROLLER_INTERFACE`.  Value
+references: the inputs, ``engage_time``, ``flap_limit``, ``enabled``, the outputs,
+``saturated``, ``engaged``, ``order``, ``gamma``.  The flap limit bounds the sum over the
+harmonics of hypot(eta_nc, eta_ns) (outputs ``eta_<n>c`` / ``eta_<n>s`` pair up).
 
 :func:`build_hinf_fmu` compiles them with the system C compiler (``$CC``, else ``cc``) into
-``binaries/<platform>/HinfController.<ext>`` and ships the sources in ``sources/`` (listed in
+``binaries/<platform>/<modelIdentifier>.<ext>`` and ships the sources in ``sources/`` (listed in
 the modelDescription) so that other platforms can build the binary, e.g. with
-``fmpy.build.build_platform_binary``.
+``fmpy.build.build_platform_binary``.  Several controller FMUs (different model identifiers)
+coexist in one process: each binary is loaded on its own and keeps its own instances.
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -48,14 +59,102 @@ EXTRA_VARIABLES = (
 )
 DESCRIPTIONS = {"engage_time": "time at which the controller starts acting (outputs zero and "
                                "state at rest before)"}
+#: channels of a controller.json without "inputs"/"outputs" (the paper's 2x2)
+DEFAULT_INPUTS = ("Fz_4c", "Fz_4s")
+DEFAULT_OUTPUTS = ("eta_4c", "eta_4s")
+_LOADS = {"Fx": "longitudinal in-plane hub force", "Fy": "lateral in-plane hub force",
+          "Fz": "vertical hub force", "Mx": "hub rolling moment", "My": "hub pitching moment"}
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_HARMONIC = re.compile(r"^(\w+)_(\d+)([cs])$")
 
 
-def variables() -> list[dict]:
-    """The FMU's variables in value-reference order (vr = position)."""
+def channels(ctrl: dict | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(inputs, outputs) of a controller document (default: the paper's 2x2)."""
+    ctrl = ctrl or {}
+    ins = tuple(ctrl.get("inputs") or DEFAULT_INPUTS)
+    outs = tuple(ctrl.get("outputs") or DEFAULT_OUTPUTS)
+    names = ins + outs
+    bad = [n for n in names if not isinstance(n, str) or not _NAME.match(n)]
+    if bad:
+        raise ValueError(f"channel names must be C identifiers, got {bad!r}")
+    reserved = {row[0] for row in _interface_rest()} | {"order", "gamma"}
+    if len(set(names)) != len(names) or reserved & set(names):
+        raise ValueError(f"channel names must be distinct and not {sorted(reserved)}: "
+                         f"{list(names)}")
+    if not 1 <= len(ins) <= 31 or not 1 <= len(outs) <= 64:
+        raise ValueError(f"1 to 31 inputs and 1 to 64 outputs, got {len(ins)} and {len(outs)}")
+    return ins, outs
+
+
+def _unit(name: str) -> str:
+    if name.startswith("eta"):
+        return "rad"
+    return "N.m" if name.startswith("M") else "N"
+
+
+def _interface_rest() -> tuple:
+    """The shared interface rows that are not channels (parameters, status outputs)."""
     from cosim.slaves.fmi_support import CONTROLLER_INTERFACE
 
+    return tuple(r for r in CONTROLLER_INTERFACE
+                 if r[0] not in DEFAULT_INPUTS + DEFAULT_OUTPUTS)
+
+
+def _channel_doc(name: str) -> str:
+    m = _HARMONIC.match(name)
+    if not m:
+        return f"controller channel {name}"
+    base, n, cs = m.groups()
+    part = "cosine" if cs == "c" else "sine"
+    if base == "eta":
+        return f"{n}/rev {part} flap command"
+    return f"measured {n}/rev {part} harmonic of the {_LOADS.get(base, base)}"
+
+
+def _interface(ins, outs) -> tuple:
+    """CONTROLLER_INTERFACE for the channels ``ins`` -> ``outs`` (itself for the 2x2)."""
+    from cosim.slaves.fmi_support import CONTROLLER_INTERFACE
+
+    if (tuple(ins), tuple(outs)) == (DEFAULT_INPUTS, DEFAULT_OUTPUTS):
+        return CONTROLLER_INTERFACE
+    rest = {r[0]: r for r in _interface_rest()}
+    lim = rest["flap_limit"]
+    flap_limit = lim[:-1] + ("limit of the commanded flap amplitude, the sum over the "
+                             "harmonics n of sqrt(eta_nc^2 + eta_ns^2)",)
+    rows = [(n, "Real", "input", "continuous", None, _unit(n), None, 0.0, _channel_doc(n))
+            for n in ins]
+    rows += [rest["engage_time"], flap_limit, rest["enabled"]]
+    rows += [(n, "Real", "output", "continuous", "calculated", _unit(n),
+              "deg" if _unit(n) == "rad" else None, None, _channel_doc(n)) for n in outs]
+    rows += [rest["saturated"], rest["engaged"]]
+    return tuple(rows)
+
+
+def flap_groups(outs) -> list[tuple[int, int]]:
+    """(cos index, sin index or -1) of the flap limit's harmonics, in output order."""
+    groups, used = [], set()
+    for i, n in enumerate(outs):
+        if i in used:
+            continue
+        m = _HARMONIC.match(n)
+        j = -1
+        if m and m.group(3) == "c":
+            partner = f"{m.group(1)}_{m.group(2)}s"
+            if partner in outs:
+                j = outs.index(partner)
+        elif m and f"{m.group(1)}_{m.group(2)}c" in outs:
+            continue  # the sine of a pair: counted with its cosine
+        groups.append((i, j))
+        used.update({i, j})
+    return groups
+
+
+def variables(ctrl: dict | None = None) -> list[dict]:
+    """The FMU's variables in value-reference order (vr = position) for a controller document
+    (default, or without "inputs"/"outputs": the paper's 2x2)."""
+    ins, outs = channels(ctrl)
     out = []
-    for vr, row in enumerate(CONTROLLER_INTERFACE + EXTRA_VARIABLES):
+    for vr, row in enumerate(_interface(ins, outs) + EXTRA_VARIABLES):
         name, typ, caus, var, ini, unit, disp, start, doc = row
         out.append({"name": name, "vr": vr, "type": typ, "causality": caus,
                     "variability": var, "initial": ini, "unit": unit, "display_unit": disp,
@@ -67,10 +166,14 @@ def _check_controller(ctrl: dict) -> tuple[np.ndarray, ...]:
     if ctrl.get("convention") != CONVENTION:
         raise ValueError(f"controller data must use the convention {CONVENTION!r}, "
                          f"got {ctrl.get('convention')!r}")
+    ins, outs = channels(ctrl)
+    ny, nu = len(ins), len(outs)
     A, B, C, D = (np.array(ctrl[k], dtype=float) for k in "ABCD")
-    n = A.shape[0]
-    if A.shape != (n, n) or B.shape != (n, 2) or C.shape != (2, n) or D.shape != (2, 2):
-        raise ValueError(f"controller matrices must be A (n, n), B (n, 2), C (2, n), D (2, 2); "
+    n = A.shape[0] if A.ndim == 2 else -1
+    if (A.shape != (n, n) or B.shape != (n, ny) or C.shape != (nu, n)
+            or D.shape != (nu, ny)):
+        raise ValueError(f"controller matrices must be A (n, n), B (n, {ny}), C ({nu}, n), "
+                         f"D ({nu}, {ny}) for {ny} inputs and {nu} outputs; "
                          f"got {A.shape}, {B.shape}, {C.shape}, {D.shape}")
     if not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
         raise ValueError("controller matrices contain non-finite values")
@@ -87,13 +190,26 @@ def _c_array(name: str, M: np.ndarray) -> str:
 def config_header(ctrl: dict, guid: str) -> str:
     """Text of ``hinfctrl_config.h`` for a controller (dict of controller.json)."""
     A, B, C, D = _check_controller(ctrl)
-    starts = {v["name"]: v["start"] for v in variables()}
+    ins, outs = channels(ctrl)
+    vs = variables(ctrl)
+    vr = {v["name"]: v["vr"] for v in vs}
+    starts = {v["name"]: v["start"] for v in vs}
+    groups = flap_groups(outs)
     lines = ["/* Generated by cosim/cfmu from controller.json: do not edit. */",
              "#ifndef HINFCTRL_CONFIG_H", "#define HINFCTRL_CONFIG_H", "",
              f'#define HINF_GUID "{guid}"', f"#define HINF_NX {A.shape[0]}",
+             f"#define HINF_NY {len(ins)}", f"#define HINF_NU {len(outs)}",
              f"#define HINF_GAMMA {float(ctrl['gamma'])!r}",
-             f"#define HINF_D_IS_ZERO {0 if np.any(D) else 1}", ""]
-    for v in variables():
+             f"#define HINF_D_IS_ZERO {0 if np.any(D) else 1}", "",
+             "#define HINF_INPUT_NAMES {" + ", ".join(f'"{n}"' for n in ins) + "}",
+             f"#define HINF_VR_INPUT0 {vr[ins[0]]}u", f"#define HINF_VR_OUTPUT0 {vr[outs[0]]}u",
+             "/* flap amplitude: sum of hypot(u[cos], u[sin]) (sin < 0: |u[cos]|) */",
+             f"#define HINF_NGROUP {len(groups)}",
+             "static const int HINF_GROUP_COS[HINF_NGROUP] = {"
+             + ", ".join(str(g[0]) for g in groups) + "};",
+             "static const int HINF_GROUP_SIN[HINF_NGROUP] = {"
+             + ", ".join(str(g[1]) for g in groups) + "};", ""]
+    for v in vs:
         lines.append(f"#define HINF_VR_{v['name'].upper()} {v['vr']}u")
     lines += ["", f"#define HINF_START_ENGAGE_TIME {float(starts['engage_time'])!r}",
               f"#define HINF_START_FLAP_LIMIT {float(starts['flap_limit'])!r}",
@@ -110,21 +226,32 @@ def _fmt_start(v) -> str:
     return repr(float(v))
 
 
-def model_description(ctrl: dict, guid: str, step_size: float) -> str:
+def model_description(ctrl: dict, guid: str, step_size: float,
+                      model_identifier: str = MODEL_IDENTIFIER) -> str:
     """Text of the FMU's modelDescription.xml (units, structure, source files)."""
     from cosim.slaves.fmi_support import UNITS
 
     A, _, _, _ = _check_controller(ctrl)
+    ins, outs = channels(ctrl)
+    vs = variables(ctrl)
+    if (ins, outs) == (DEFAULT_INPUTS, DEFAULT_OUTPUTS):
+        text = ("Mixed-sensitivity H-infinity controller of the 4/rev vertical hub "
+                "force with 4/rev trailing-edge flaps (paper eqs. 13-14), u = K y; "
+                f"{A.shape[0]} states, exact ZOH discretisation, engagement at "
+                "engage_time, flap limit with anti-windup.")
+    else:
+        text = (f"Mixed-sensitivity H-infinity controller of {len(ins)} hub-load harmonics "
+                f"({', '.join(ins)}) with {len(outs)} trailing-edge flap harmonics "
+                f"({', '.join(outs)}), u = K y; {A.shape[0]} states, exact ZOH "
+                "discretisation, engagement at engage_time, limit of the summed flap "
+                "harmonic amplitudes with anti-windup.")
     root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": MODEL_IDENTIFIER, "guid": guid,
-        "description": ("Mixed-sensitivity H-infinity controller of the 4/rev vertical hub "
-                        "force with 4/rev trailing-edge flaps (paper eqs. 13-14), u = K y; "
-                        f"{A.shape[0]} states, exact ZOH discretisation, engagement at "
-                        "engage_time, flap limit with anti-windup."),
+        "fmiVersion": "2.0", "modelName": model_identifier, "guid": guid,
+        "description": text,
         "author": "obc-hinf", "generationTool": "obc-hinf cosim/cfmu",
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
     cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": MODEL_IDENTIFIER, "needsExecutionTool": "false",
+        "modelIdentifier": model_identifier, "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -133,7 +260,7 @@ def model_description(ctrl: dict, guid: str, step_size: float) -> str:
     sf = ET.SubElement(cs, "SourceFiles")
     for s in SOURCES:
         ET.SubElement(sf, "File", {"name": s})
-    used = sorted({v["unit"] for v in variables() if v["unit"] and v["unit"] != "1"})
+    used = sorted({v["unit"] for v in vs if v["unit"] and v["unit"] != "1"})
     ud = ET.SubElement(root, "UnitDefinitions")
     for name in used:
         base, displays = UNITS[name]
@@ -150,7 +277,7 @@ def model_description(ctrl: dict, guid: str, step_size: float) -> str:
                                               "stepSize": repr(float(step_size))})
     mv = ET.SubElement(root, "ModelVariables")
     outputs, initial = [], []
-    for i, v in enumerate(variables(), start=1):
+    for i, v in enumerate(vs, start=1):
         attrs = {"name": v["name"], "valueReference": str(v["vr"]),
                  "description": v["description"], "causality": v["causality"],
                  "variability": v["variability"]}
@@ -199,7 +326,7 @@ def compile_binary(sources_dir: Path, out: Path) -> None:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc or not shutil.which(cc):
         raise RuntimeError(f"no C compiler found ({'CC=' + cc if cc else 'no cc or gcc on PATH'}"
-                           "); HinfController.fmu is C: install one (Debian: apt-get install "
+                           "); the controller FMU is C: install one (Debian: apt-get install "
                            "gcc) or point CC at it")
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-pthread",
@@ -211,29 +338,36 @@ def compile_binary(sources_dir: Path, out: Path) -> None:
                            f"{res.stdout}{res.stderr}")
 
 
-def build_hinf_fmu(dest_dir: Path, controller_path: Path, step_size: float | None = None
-                   ) -> Path:
-    """Build ``HinfController.fmu`` into ``dest_dir`` from a ``controller.json``.
+def build_hinf_fmu(dest_dir: Path, controller_path: Path, step_size: float | None = None,
+                   model_identifier: str = MODEL_IDENTIFIER) -> Path:
+    """Build ``<model_identifier>.fmu`` into ``dest_dir`` from a ``controller.json``.
 
-    The GUID is a hash of the controller data and the C sources: the same design gives the
-    same GUID.  ``step_size`` is the DefaultExperiment step (default: 1/16 revolution).
+    The channels are the document's ``"inputs"`` / ``"outputs"`` (default: the paper's 2x2).
+    The GUID is a hash of the controller data, its channels, the model identifier and the C
+    sources: the same design gives the same GUID.  ``step_size`` is the DefaultExperiment step
+    (default: 1/16 revolution).
     """
     import fmpy
 
+    if not isinstance(model_identifier, str) or not _NAME.match(model_identifier):
+        raise ValueError(f"model_identifier must be a C identifier, got {model_identifier!r}")
     ctrl = json.loads(Path(controller_path).read_text())
     _check_controller(ctrl)
+    ins, outs = channels(ctrl)
     if step_size is None:
         from fmu_rotor.params import RotorParams
 
         step_size = RotorParams().period_s / 16.0
     digest = hashlib.sha256(json.dumps({k: ctrl[k] for k in "ABCD"}).encode()
                             + repr(float(ctrl["gamma"])).encode())
+    if (ins, outs, model_identifier) != (DEFAULT_INPUTS, DEFAULT_OUTPUTS, MODEL_IDENTIFIER):
+        digest.update(json.dumps([ins, outs, model_identifier]).encode())
     for name in SOURCES + HEADERS:
         digest.update((HERE / name).read_bytes())
     guid = "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
-    out = dest_dir / f"{MODEL_IDENTIFIER}.fmu"
+    out = dest_dir / f"{model_identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix="obc_cfmu_") as tmp:
         stage = Path(tmp)
         src = stage / "sources"
@@ -241,10 +375,11 @@ def build_hinf_fmu(dest_dir: Path, controller_path: Path, step_size: float | Non
         for name in SOURCES + HEADERS:
             shutil.copy2(HERE / name, src / name)
         (src / "hinfctrl_config.h").write_text(config_header(ctrl, guid))
-        lib = stage / "binaries" / fmpy.platform / (MODEL_IDENTIFIER
+        lib = stage / "binaries" / fmpy.platform / (model_identifier
                                                     + fmpy.sharedLibraryExtension)
         compile_binary(src, lib)
-        (stage / "modelDescription.xml").write_text(model_description(ctrl, guid, step_size))
+        (stage / "modelDescription.xml").write_text(
+            model_description(ctrl, guid, step_size, model_identifier))
         (stage / "resources").mkdir()
         shutil.copy2(controller_path, stage / "resources" / DATA_NAME)
         tmp_out = out.with_suffix(".tmp")
@@ -256,5 +391,5 @@ def build_hinf_fmu(dest_dir: Path, controller_path: Path, step_size: float | Non
     return out
 
 
-__all__ = ["build_hinf_fmu", "compile_binary", "config_header", "model_description",
-           "variables"]
+__all__ = ["DEFAULT_INPUTS", "DEFAULT_OUTPUTS", "build_hinf_fmu", "channels", "compile_binary",
+           "config_header", "flap_groups", "model_description", "variables"]

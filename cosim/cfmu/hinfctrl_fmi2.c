@@ -66,7 +66,7 @@ typedef enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_ER
 /* everything fmi2GetFMUstate saves */
 typedef struct {
     int mode;
-    unsigned bad_inputs; /* bit 0: Fz_4c, bit 1: Fz_4s */
+    unsigned bad_inputs; /* bit k: input k (Fz_4c, Fz_4s, ...) has a refused value */
     double start_time;
     HinfModel m;
 } State;
@@ -328,7 +328,18 @@ fmi2Status fmi2Reset(fmi2Component c)
 }
 
 /* ------------------------------------------------------------------ values */
-static const char *INPUT_NAMES[] = {"Fz_4c", "Fz_4s"};
+static const char *const INPUT_NAMES[HINF_NY] = HINF_INPUT_NAMES;
+
+/* index of an input / output value reference, or -1 (they are contiguous) */
+static int input_index(fmi2ValueReference vr)
+{
+    return vr - HINF_VR_INPUT0 < (fmi2ValueReference)HINF_NY ? (int)(vr - HINF_VR_INPUT0) : -1;
+}
+
+static int output_index(fmi2ValueReference vr)
+{
+    return vr - HINF_VR_OUTPUT0 < (fmi2ValueReference)HINF_NU ? (int)(vr - HINF_VR_OUTPUT0) : -1;
+}
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[])
@@ -338,13 +349,18 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         return fmi2Error;
     const HinfModel *m = &in->s.m;
     for (size_t i = 0; i < nvr; i++) {
+        int k;
+        if ((k = input_index(vr[i])) >= 0) {
+            value[i] = m->y[k];
+            continue;
+        }
+        if ((k = output_index(vr[i])) >= 0) {
+            value[i] = m->u[k];
+            continue;
+        }
         switch (vr[i]) {
-        case HINF_VR_FZ_4C: value[i] = m->y[0]; break;
-        case HINF_VR_FZ_4S: value[i] = m->y[1]; break;
         case HINF_VR_ENGAGE_TIME: value[i] = m->engage_time; break;
         case HINF_VR_FLAP_LIMIT: value[i] = m->flap_limit; break;
-        case HINF_VR_ETA_4C: value[i] = m->u[0]; break;
-        case HINF_VR_ETA_4S: value[i] = m->u[1]; break;
         case HINF_VR_GAMMA: value[i] = HINF_GAMMA; break;
         default:
             LOG_ERROR(in, "fmi2GetReal: no Real variable has value reference %u", vr[i]);
@@ -420,10 +436,14 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         return fmi2Error;
     /* check every reference first: a refused call changes nothing */
     for (size_t i = 0; i < nvr; i++) {
+        if (input_index(vr[i]) >= 0)
+            continue;
+        if (output_index(vr[i]) >= 0) {
+            LOG_ERROR(in, "fmi2SetReal: value reference %u is an output or calculated parameter "
+                      "and cannot be set", vr[i]);
+            return fmi2Error;
+        }
         switch (vr[i]) {
-        case HINF_VR_FZ_4C:
-        case HINF_VR_FZ_4S:
-            break;
         case HINF_VR_ENGAGE_TIME:
             if (set_parameter_mode(in, "fmi2SetReal", "engage_time") != fmi2OK)
                 return fmi2Error;
@@ -432,8 +452,6 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             if (set_parameter_mode(in, "fmi2SetReal", "flap_limit") != fmi2OK)
                 return fmi2Error;
             break;
-        case HINF_VR_ETA_4C:
-        case HINF_VR_ETA_4S:
         case HINF_VR_GAMMA:
             LOG_ERROR(in, "fmi2SetReal: value reference %u is an output or calculated parameter "
                       "and cannot be set", vr[i]);
@@ -446,10 +464,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     HinfModel *m = &in->s.m;
     fmi2Status status = fmi2OK;
     for (size_t i = 0; i < nvr; i++) {
-        switch (vr[i]) {
-        case HINF_VR_FZ_4C:
-        case HINF_VR_FZ_4S: {
-            int k = vr[i] == HINF_VR_FZ_4C ? 0 : 1;
+        int k = input_index(vr[i]);
+        if (k >= 0) {
             if (!isfinite(value[i])) {
                 LOG_WARNING(in, "%s: non-finite value %g refused; the previous value %.17g is "
                             "kept and the next fmi2DoStep returns fmi2Discard", INPUT_NAMES[k],
@@ -460,8 +476,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                 in->s.bad_inputs &= ~(1u << k);
                 m->y[k] = value[i];
             }
-            break;
+            continue;
         }
+        switch (vr[i]) {
         case HINF_VR_ENGAGE_TIME: m->engage_time = value[i]; break;
         case HINF_VR_FLAP_LIMIT: m->flap_limit = value[i]; break;
         default: break;
@@ -625,13 +642,13 @@ static const char *state_problem(const State *s)
     const HinfModel *m = &s->m;
     if (s->mode < 0 || s->mode >= MODE_COUNT)
         return "invalid mode";
-    if (s->bad_inputs > 3u)
+    if (s->bad_inputs >> HINF_NY)
         return "invalid input flags";
     if (!isfinite(s->start_time))
         return "non-finite start time";
     if ((m->enabled | m->saturated | m->engaged) & ~1)
         return "invalid Boolean";
-    if (!finite_all(m->y, 2) || !finite_all(m->u, 2) || !finite_all(m->x, HINF_NX) ||
+    if (!finite_all(m->y, HINF_NY) || !finite_all(m->u, HINF_NU) || !finite_all(m->x, HINF_NX) ||
         !isfinite(m->t_now))
         return "non-finite input, output or controller state";
     if (!(m->disc_h >= 0.0 && m->disc_h <= HINF_MAX_STEP))
@@ -714,7 +731,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     }
     if (s.m.disc_h > 0.0) /* the ZOH matrices are not serialised: recompute them */
         hinf_zoh(s.m.disc_h, s.m.Ad, s.m.Bd);
-    if (!finite_all(s.m.Ad, HINF_NX * HINF_NX) || !finite_all(s.m.Bd, HINF_NX * 2)) {
+    if (!finite_all(s.m.Ad, HINF_NX * HINF_NX) || !finite_all(s.m.Bd, HINF_NX * HINF_NY)) {
         LOG_ERROR(in, "fmi2DeSerializeFMUstate: refused: no finite ZOH at the saved step");
         return fmi2Error;
     }
@@ -783,10 +800,23 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         return fmi2Error;
     }
     if (in->s.bad_inputs) {
-        LOG_ERROR(in, "fmi2DoStep: refusing to step: non-finite value set for %s%s%s",
-                  in->s.bad_inputs & 1u ? "Fz_4c" : "",
-                  in->s.bad_inputs == 3u ? " and " : "",
-                  in->s.bad_inputs & 2u ? "Fz_4s" : "");
+        /* the names of the refused inputs: "a", "a and b", "a, b and c" */
+        char names[HINF_NY * 48 + 8];
+        size_t len = 0;
+        int total = 0, listed = 0;
+        for (int k = 0; k < HINF_NY; k++)
+            total += (in->s.bad_inputs >> k) & 1u;
+        names[0] = 0;
+        for (int k = 0; k < HINF_NY; k++) {
+            if (!((in->s.bad_inputs >> k) & 1u))
+                continue;
+            const char *sep = listed == 0 ? "" : listed == total - 1 ? " and " : ", ";
+            int w = snprintf(names + len, sizeof(names) - len, "%s%s", sep, INPUT_NAMES[k]);
+            if (w > 0 && (size_t)w < sizeof(names) - len)
+                len += (size_t)w;
+            listed++;
+        }
+        LOG_ERROR(in, "fmi2DoStep: refusing to step: non-finite value set for %s", names);
         return fmi2Discard;
     }
     double amp;

@@ -5,7 +5,9 @@
 #include "hinfctrl_model.h"
 
 #define NX HINF_NX
-#define NA (HINF_NX + 2) /* size of the augmented matrix [[A, B], [0, 0]] */
+#define NY HINF_NY
+#define NU HINF_NU
+#define NA (HINF_NX + HINF_NY) /* size of the augmented matrix [[A, B], [0, 0]] */
 
 void hinf_defaults(HinfModel *m)
 {
@@ -18,7 +20,7 @@ void hinf_defaults(HinfModel *m)
 void hinf_initialize(HinfModel *m, double start_time)
 {
     memset(m->x, 0, sizeof(m->x));
-    m->u[0] = m->u[1] = 0.0;
+    memset(m->u, 0, sizeof(m->u));
     m->saturated = m->engaged = 0;
     m->t_now = start_time;
     m->disc_h = 0.0;
@@ -53,8 +55,8 @@ int hinf_zoh(double h, double *Ad, double *Bd)
     for (int i = 0; i < NX; i++) {
         for (int j = 0; j < NX; j++)
             M[i * NA + j] = HINF_A[i * NX + j] * h;
-        for (int j = 0; j < 2; j++)
-            M[i * NA + NX + j] = HINF_B[i * 2 + j] * h;
+        for (int j = 0; j < NY; j++)
+            M[i * NA + NX + j] = HINF_B[i * NY + j] * h;
     }
     double norm = 0.0;
     for (int j = 0; j < NA; j++) {
@@ -93,8 +95,8 @@ int hinf_zoh(double h, double *Ad, double *Bd)
     for (int i = 0; i < NX; i++) {
         for (int j = 0; j < NX; j++)
             finite &= isfinite(Ad[i * NX + j] = E[i * NA + j]) != 0;
-        for (int j = 0; j < 2; j++)
-            finite &= isfinite(Bd[i * 2 + j] = E[i * NA + NX + j]) != 0;
+        for (int j = 0; j < NY; j++)
+            finite &= isfinite(Bd[i * NY + j] = E[i * NA + NX + j]) != 0;
     }
     return finite ? 0 : -1;
 }
@@ -105,13 +107,13 @@ int hinf_step(HinfModel *m, double t, double h, double *amplitude)
     *amplitude = 0.0;
     double tol = 1e-9 * (h > 1.0 ? h : 1.0);
     if (!m->enabled || t < m->engage_time - tol) {
-        m->u[0] = m->u[1] = 0.0;
+        memset(m->u, 0, sizeof(m->u));
         return 0;
     }
     if (!m->engaged)
         events |= HINF_EVENT_ENGAGED; /* m->engaged is set below, once the step is accepted */
     if (m->disc_h != h) {
-        double Ad[NX * NX], Bd[NX * 2];
+        double Ad[NX * NX], Bd[NX * NY];
         if (hinf_zoh(h, Ad, Bd) != 0)
             return HINF_STEP_NO_ZOH;
         memcpy(m->Ad, Ad, sizeof(Ad));
@@ -120,20 +122,28 @@ int hinf_step(HinfModel *m, double t, double h, double *amplitude)
     }
     double xn[NX];
     for (int i = 0; i < NX; i++) {
-        double s = m->Bd[i * 2] * m->y[0] + m->Bd[i * 2 + 1] * m->y[1];
+        double s = 0.0;
+        for (int k = 0; k < NY; k++)
+            s += m->Bd[i * NY + k] * m->y[k];
         const double *row = m->Ad + i * NX;
         for (int j = 0; j < NX; j++)
             s += row[j] * m->x[j];
         xn[i] = s;
     }
-    double u[2];
-    for (int r = 0; r < 2; r++) {
-        double s = HINF_D[r * 2] * m->y[0] + HINF_D[r * 2 + 1] * m->y[1];
+    double u[NU];
+    for (int r = 0; r < NU; r++) {
+        double s = 0.0;
+        for (int k = 0; k < NY; k++)
+            s += HINF_D[r * NY + k] * m->y[k];
         for (int j = 0; j < NX; j++)
             s += HINF_C[r * NX + j] * xn[j];
         u[r] = s;
     }
-    double amp = hypot(u[0], u[1]);
+    /* amplitude: sum over the harmonics of hypot(cos, sin) (a single output: its magnitude) */
+    double amp = 0.0;
+    for (int g = 0; g < HINF_NGROUP; g++)
+        amp += HINF_GROUP_SIN[g] < 0 ? fabs(u[HINF_GROUP_COS[g]])
+                                     : hypot(u[HINF_GROUP_COS[g]], u[HINF_GROUP_SIN[g]]);
     int finite = isfinite(amp);
     for (int i = 0; i < NX; i++)
         finite &= isfinite(xn[i]) != 0;
@@ -143,8 +153,8 @@ int hinf_step(HinfModel *m, double t, double h, double *amplitude)
     int sat = amp > m->flap_limit;
     if (sat) {
         double scale = m->flap_limit / amp;
-        u[0] *= scale;
-        u[1] *= scale;
+        for (int r = 0; r < NU; r++)
+            u[r] *= scale;
         if (HINF_D_IS_ZERO) /* u = C x: scaling the state puts it on the limit */
             for (int i = 0; i < NX; i++)
                 xn[i] *= scale;
@@ -156,7 +166,6 @@ int hinf_step(HinfModel *m, double t, double h, double *amplitude)
     m->saturated = sat;
     m->engaged = 1;
     memcpy(m->x, xn, sizeof(xn));
-    m->u[0] = u[0];
-    m->u[1] = u[1];
+    memcpy(m->u, u, sizeof(u));
     return events;
 }

@@ -1,13 +1,16 @@
 /* H-infinity vibration controller: the model, without any FMI plumbing.
  *
- * Paper-sign controller u = K y (y: Fz_4c, Fz_4s in N; u: eta_4c, eta_4s in rad) in state
- * space x' = A x + B y, u = C x + D y, run as its exact zero-order-hold discretisation at the
+ * Paper-sign controller u = K y (HINF_NY inputs y: the measured load harmonics in N or N.m,
+ * by default Fz_4c, Fz_4s; HINF_NU outputs u: flap harmonics in rad, by default eta_4c, eta_4s)
+ * in state space x' = A x + B y, u = C x + D y, run as its exact zero-order-hold discretisation at the
  * communication step h: x_{k+1} = Ad x_k + Bd y_k, u_{k+1} = C x_{k+1} + D y_k (no direct
  * feedthrough).  Ad, Bd come from exp([[A, B], [0, 0]] h) (scaling and squaring of a Taylor
  * series) and are recomputed whenever h changes.  Before engage_time the state rests and the
- * outputs are zero, so engagement is bumpless.  The flap amplitude hypot(eta_4c, eta_4s) is
- * limited to flap_limit; when the limit acts the state is scaled with the command (D = 0), so
- * the state never asks for more than the actuator gives (anti-windup).
+ * outputs are zero, so engagement is bumpless.  The flap amplitude, the sum over the harmonics
+ * n of hypot(eta_nc, eta_ns) (HINF_NGROUP groups of the config: a cos/sin pair, or a single
+ * output counted by its magnitude; for 2x2 just hypot(eta_4c, eta_4s)), is limited to
+ * flap_limit; when the limit acts the whole command and, if D = 0, the state are scaled by the
+ * same factor, so the state never asks for more than the actuator gives (anti-windup).
  *
  * The matrices and sizes come from the generated hinfctrl_config.h (HINF_NX states).
  */
@@ -22,9 +25,9 @@ typedef struct {
     double flap_limit;         /* rad */
     int enabled;
     /* inputs */
-    double y[2];               /* Fz_4c, Fz_4s [N] */
+    double y[HINF_NY];         /* measured load harmonics [N or N.m] */
     /* outputs */
-    double u[2];               /* eta_4c, eta_4s [rad] */
+    double u[HINF_NU];         /* flap harmonics [rad] */
     int saturated;
     int engaged;
     /* state */
@@ -32,7 +35,7 @@ typedef struct {
     double t_now;              /* end of the last communication step [s] */
     double disc_h;             /* step of Ad, Bd (0: not computed) */
     double Ad[HINF_NX * HINF_NX];
-    double Bd[HINF_NX * 2];
+    double Bd[HINF_NX * HINF_NY];
 } HinfModel;
 
 /* What happened in a step, for the caller to log; negative: the step was refused and the
@@ -54,7 +57,7 @@ const char *hinf_check_parameters(const HinfModel *m);
  * (rad). */
 int hinf_step(HinfModel *m, double t, double h, double *amplitude);
 
-/* Exact ZOH of (A, B) at step h into Ad (n x n) and Bd (n x 2), row major; returns 0 if every
+/* Exact ZOH of (A, B) at step h into Ad (n x n) and Bd (n x HINF_NY), row major; returns 0 if every
  * entry is finite, -1 if not (h too large for the scaling and squaring). */
 int hinf_zoh(double h, double *Ad, double *Bd);
 
