@@ -716,15 +716,21 @@ def cmd_verify(args) -> int:
     if missing:
         raise UsageError(f"--speeds {', '.join(f'{v:g}' for v in missing)}: not in "
                          f"{paths['trim']} (add them with 'obc trim --speeds ...')")
+    if args.model != "paper":  # the baselines of that model (they scale the noise)
+        from fmu_rotor.vibration import vibration_table
+
+        vt = vibration_table(args.model, speeds, authority_speeds_kt=())
+        base = {r["speed_kt"]: r["Fz4_eq10_N"] for r in vt["conditions"]}
     samples = rb.requirement_samples()
     n = len(samples) * len(speeds) * len(ctrls)
-    print(f"verify {', '.join(ctrls)} against the robust-design requirements: "
-          f"{len(samples)} cases x {len(speeds)} speeds = {n} runs of {args.duration:g} s")
+    print(f"verify {', '.join(ctrls)} against the robust-design requirements on the "
+          f"{args.model} rotor model: {len(samples)} cases x {len(speeds)} speeds = {n} runs of "
+          f"{args.duration:g} s")
     t0 = time.perf_counter()
     rows = rb.run_campaign(paths["rotor_fmu"], {c: paths[CONTROLLER_ARTEFACTS[c]]
                                                 for c in ctrls},
                            speeds, samples, base, args.duration, args.engage,
-                           scheduler=args.scheduler, n_workers=args.workers)
+                           scheduler=args.scheduler, n_workers=args.workers, model=args.model)
     wall = time.perf_counter() - t0
     table = rb.verify(rows)
 
@@ -741,13 +747,15 @@ def cmd_verify(args) -> int:
               f"{f(r['detuned_min_reduction_percent'], '6.1f'):>7} "
               f"{f(r['noise_loss_points'], '5.2f'):>6} {f(r['peak_over_baseline'], '6.3f'):>6} "
               f"{f(r['max_eta_deg'], '8.4f'):>8}  {'; '.join(failed) or '-'}")
-    out = Path(args.out)
+    out = Path(args.out or BUILD / ("verify.json" if args.model == "paper"
+                                    else f"verify_{args.model}.json"))
     _write_json(out, {"description": "Robust-design requirements (issue 16) per controller and "
                                      "speed on the nonlinear rotor FMU; cases in 'cases', runs "
                                      "in 'results'.",
                       "cases": [{"name": n, "change": c} for n, c in rb.REQUIREMENT_CASES],
-                      "duration_s": args.duration, "engage_time_s": args.engage,
-                      "wall_s": wall, "verification": table, "results": rows})
+                      "model": args.model, "duration_s": args.duration,
+                      "engage_time_s": args.engage, "wall_s": wall, "verification": table,
+                      "results": rows})
     print(f"wrote {out} ({wall:.0f} s)")
     return 0
 
@@ -949,7 +957,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engage", type=float, default=2.0, metavar="S")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS")
     p.add_argument("--workers", type=int, default=2, metavar="N")
-    p.add_argument("--out", default=str(BUILD / "verify.json"))
+    p.add_argument("--model", default="paper", choices=sorted(MODEL_NAMES),
+                   help="rotor model of the rotor FMU (default paper)")
+    p.add_argument("--out", default=None,
+                   help="default build/verify.json (paper) or build/verify_<model>.json")
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("analyze", help="blade frequencies and 1 deg flap-step authority; with "

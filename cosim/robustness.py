@@ -209,7 +209,8 @@ def judge(run, rev_s: float) -> dict:
 
 
 def run_sample(rotor: str, controller_fmu: str, controller: str, speed_kt: float, sample: dict,
-               duration: float, engage_time: float, baseline_N: float) -> dict:
+               duration: float, engage_time: float, baseline_N: float,
+               model: str = "paper") -> dict:
     """One robustness run (in a worker); failures become unstable results.
 
     Parameters
@@ -225,6 +226,8 @@ def run_sample(rotor: str, controller_fmu: str, controller: str, speed_kt: float
         [s].
     baseline_N : float
         Nominal 4/rev baseline amplitude at this speed (scales the noise) [N].
+    model : str
+        The rotor FMU's ``model`` parameter.
     """
     from cosim.controllers import choice
     from cosim.master import CoSimError, run_closed_loop
@@ -238,7 +241,7 @@ def run_sample(rotor: str, controller_fmu: str, controller: str, speed_kt: float
         run = run_closed_loop(rotor, controller_fmu, speed_kt, duration, engage_time,
                               rotor_params=rotor_start_values(sample),
                               controller_params=choice(controller).params,
-                              actuator=actuator_of(sample, baseline_N))
+                              actuator=actuator_of(sample, baseline_N), model=model)
         res = judge(run, 2 * math.pi / run.meta["omega_rad_s"])
         res.pop("log", None)
         row.update(res)
@@ -251,18 +254,19 @@ def run_sample(rotor: str, controller_fmu: str, controller: str, speed_kt: float
 
 
 def _task(rotor_ref, rotor_data, ctrl_ref, ctrl_data, controller, speed_kt, sample, duration,
-          engage_time, baseline_N):
+          engage_time, baseline_N, model="paper"):
     from cosim.campaign import materialise_fmu
 
     rotor = materialise_fmu(rotor_ref, rotor_data)
     ctrl = materialise_fmu(ctrl_ref, ctrl_data)
     return run_sample(str(rotor), str(ctrl), controller, speed_kt, sample, duration,
-                      engage_time, baseline_N)
+                      engage_time, baseline_N, model)
 
 
 def run_campaign(rotor_fmu, controller_fmus: dict, speeds, samples: list[dict],
                  baselines: dict, duration: float = 60.0, engage_time: float = 2.0,
-                 scheduler: str | None = None, n_workers: int = 2, progress=print) -> list[dict]:
+                 scheduler: str | None = None, n_workers: int = 2, progress=print,
+                 model: str = "paper") -> list[dict]:
     """Every controller x speed x sample as one Dask task; rows in submission order.
 
     Parameters
@@ -282,6 +286,8 @@ def run_campaign(rotor_fmu, controller_fmus: dict, speeds, samples: list[dict],
         A Dask scheduler address; None: a LocalCluster of ``n_workers`` processes.
     progress : callable or None
         One line per 5 % of the runs.
+    model : str
+        The rotor FMU's ``model`` parameter.
     """
     from distributed import as_completed
 
@@ -309,7 +315,7 @@ def run_campaign(rotor_fmu, controller_fmus: dict, speeds, samples: list[dict],
             for v in speeds:
                 for s in samples:
                     f = client.submit(_task, rref, rdata, cref, cdata, name, v, s, duration,
-                                      engage_time, float(baselines[v]), pure=False,
+                                      engage_time, float(baselines[v]), model, pure=False,
                                       key=f"obc-robust-{name}-{v:g}-{s['index']}-{token}")
                     futs[f] = len(order)
                     order.append(f)
