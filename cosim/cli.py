@@ -163,7 +163,9 @@ def _controllers():
 
 
 CONTROLLER_ARTEFACTS = {k: c.artefact for k, c in _controllers().items()}
-CONTROLLER_LABELS = {k: c.label for k, c in _controllers().items()}
+CONTROLLER_LABELS = {k: c.label for k, c in _controllers().items()} | {
+    "hinf-all": "H-infinity, all hub loads (tuned weights)",
+    "hhc-all": "HHC, all hub loads (fixed T)", "hhc-rls-all": "HHC, all hub loads (RLS T)"}
 
 
 def _run_substeps(steps_per_rev: int) -> int:
@@ -183,10 +185,17 @@ def cmd_run(args) -> int:
     _check_times(args)
     _check_positive_int(args.log_every, "--log-every")
     substeps = _run_substeps(args.steps_per_rev)
-    paths = _pipeline(args).ensure(["rotor_fmu", CONTROLLER_ARTEFACTS[args.controller]])
+    from cosim.controllers import for_loads
+
+    try:
+        artefact, ctrl_params = for_loads(args.controller, args.loads)
+    except ValueError as exc:
+        raise UsageError(f"--controller {args.controller} --loads {args.loads}: {exc}") from None
+    paths = _pipeline(args).ensure(["rotor_fmu", artefact])
     rotor = paths["rotor_fmu"]
-    ctrl = paths[CONTROLLER_ARTEFACTS[args.controller]]
-    label = CONTROLLER_LABELS[args.controller]
+    ctrl = paths[artefact]
+    tag = args.controller if args.loads == "fz" else f"{args.controller}-all"
+    label = CONTROLLER_LABELS[tag]
     mode = ("open loop, controller disabled" if args.no_control
             else f"closed loop, {label} engaged at {args.engage:g} s")
     grid = ("" if args.steps_per_rev == DEFAULT_STEPS_PER_REV
@@ -202,6 +211,8 @@ def cmd_run(args) -> int:
               else ("" if args.controller == "hinf" else f"_{args.controller}"))
     if args.model != "paper":
         suffix += f"_{args.model}"
+    if args.loads == "all":
+        suffix += "_all"
     log_path = BUILD / "runs" / f"{args.speed:g}kt{suffix}.csv"
     rotor_params = ({} if args.steps_per_rev == DEFAULT_STEPS_PER_REV
                     else {"steps_per_rev": args.steps_per_rev})
@@ -210,7 +221,7 @@ def cmd_run(args) -> int:
                               enabled=not args.no_control, log_path=log_path,
                               log_every=args.log_every, model=args.model, substeps=substeps,
                               rotor_params=rotor_params,
-                              controller_params=_controllers()[args.controller].params,
+                              controller_params=ctrl_params, loads=args.loads,
                               progress=bar if sys.stdout.isatty() else None)
     except CoSimInterrupted as exc:
         print(file=sys.stdout, flush=True)
@@ -231,13 +242,24 @@ def cmd_run(args) -> int:
     if not args.no_control:
         if base > 1e-9:
             print(f"  reduction                 {100 * (1 - last / base):9.1f} %")
-        eta = max(abs(run.eta_4c).max(), abs(run.eta_4s).max())
+        eta = max(abs(v).max() for v in run.commands.values())
         print(f"  max flap command          {math.degrees(eta):9.4f} deg")
+        if args.loads == "all":
+            from cosim.campaign import load_figures
+
+            pre = (run.time > t_pre - 1.0) & (run.time <= t_pre)
+            post = run.time > args.duration - 1.0
+            lf = load_figures(run, pre, post)
+            print("  4/rev amplitude by load    baseline -> final")
+            for k, v in lf["loads"].items():
+                unit = "N m" if k.startswith("M") else "N"
+                print(f"    {k:<7} {v['baseline']:12.2f} -> {v['closed_loop']:9.2f} {unit}")
+            print(f"  vibration index J      {lf['J_baseline']:12.4g} -> "
+                  f"{lf['J_closed_loop']:9.4g} N^2 ({lf['J_reduction_percent']:.1f} % less)")
     print(f"  ({wall:.1f} s wall, {args.duration / wall:.0f}x real time incl. loading)")
-    figs = plot_run(run, Path(args.figures), args.speed, controller=args.controller,
-                    model=args.model)
+    figs = plot_run(run, Path(args.figures), args.speed, controller=tag, model=args.model)
     print(f"wrote {log_path} (+ .json) and {', '.join(str(p) for p in figs)} "
-          f"({run_label(run, args.controller, args.model)})")
+          f"({run_label(run, tag, args.model)})")
     return 0
 
 
@@ -523,22 +545,31 @@ def _check_campaign_args(args) -> None:
 
 def cmd_campaign(args) -> int:
     from cosim.campaign import CampaignInterrupted, campaign
+    from cosim.controllers import for_loads
 
     _check_campaign_args(args)
     _check_positive_int(args.workers, "--workers")
-    paths = _pipeline().ensure(["rotor_fmu", "hinf_fmu"])
-    rotor, ctrl = paths["rotor_fmu"], paths["hinf_fmu"]
+    try:
+        artefact, ctrl_params = for_loads(args.controller, args.loads)
+    except ValueError as exc:
+        raise UsageError(f"--controller {args.controller} --loads {args.loads}: {exc}") from None
+    paths = _pipeline().ensure(["rotor_fmu", artefact])
+    rotor, ctrl = paths["rotor_fmu"], paths[artefact]
     where = args.scheduler or f"a local Dask cluster ({args.workers} worker processes)"
-    print(f"campaign: {', '.join(f'{v:g}' for v in args.speeds)} kt, {args.duration:g} s each, "
-          f"engagement at {args.engage:g} s, on {where}", flush=True)
+    tag = args.controller if args.loads == "fz" else f"{args.controller}-all"
+    print(f"campaign ({CONTROLLER_LABELS[tag]}): {', '.join(f'{v:g}' for v in args.speeds)} "
+          f"kt, {args.duration:g} s each, engagement at {args.engage:g} s, on {where}",
+          flush=True)
     t0 = time.perf_counter()
-    runs = BUILD / "runs" if args.model == "paper" else BUILD / "runs" / args.model
+    stem = "" if tag == "hinf" else f"_{tag}"
+    stem += "" if args.model == "paper" else f"_{args.model}"
+    runs = BUILD / "runs" / stem.lstrip("_") if stem else BUILD / "runs"
     if args.out is None:
-        args.out = str(BUILD / ("campaign.json" if args.model == "paper"
-                                else f"campaign_{args.model}.json"))
+        args.out = str(BUILD / f"campaign{stem}.json")
     try:
         rows = campaign(rotor, ctrl, args.speeds, args.duration, args.engage, log_dir=runs,
                         model=args.model,
+                        options={"loads": args.loads, "controller_params": ctrl_params},
                         scheduler=args.scheduler, n_workers=args.workers,
                         progress=lambda line: print(line, flush=True),
                         ship=True if args.ship else None, share=args.share,
@@ -552,12 +583,13 @@ def cmd_campaign(args) -> int:
               file=sys.stderr, flush=True)
         return 130
     wall = time.perf_counter() - t0
-    doc = {"description": "Closed-loop nonlinear co-simulation (rotor FMU + H-infinity controller "
-                          "FMU). 4/rev amplitudes are means over the last whole revolutions "
-                          "within 1 s before engagement (baseline) and at the end of the run.",
+    doc = {"description": "Closed-loop nonlinear co-simulation (rotor FMU + controller FMU: "
+                          "see controller, loads). 4/rev amplitudes are means over the last "
+                          "whole revolutions within 1 s before engagement (baseline) and at "
+                          "the end of the run.",
            "duration_s": args.duration, "engage_time_s": args.engage, "wall_s": wall,
            "scheduler": args.scheduler or "LocalCluster", "model": args.model,
-           "conditions": rows}
+           "controller": args.controller, "loads": args.loads, "conditions": rows}
     _write_json(Path(args.out), doc)
     ok = [r for r in rows if r["status"] == "completed"]
     bad = [r for r in rows if r["status"] != "completed"]
@@ -598,11 +630,55 @@ def cmd_export_ssp(args) -> int:
     return 0
 
 
+def _compare_all_loads(args) -> int:
+    from controller.hhc import DEFAULT_LOAD_WEIGHTS
+    from cosim import compare_loads as cl
+
+    paths = _pipeline().ensure(["rotor_fmu", "plants", "hinf_tuned_fmu", "hinf_all_fmu",
+                                "hhc_fmu"])
+    fmus = {"hinf-tuned": paths["hinf_tuned_fmu"], "hinf-all": paths["hinf_all_fmu"],
+            "hhc": paths["hhc_fmu"]}
+    print(f"compare Fz-only and all-loads control (H-infinity tuned, HHC) at "
+          f"{', '.join(f'{v:g}' for v in args.speeds)} kt, {args.duration:g} s each")
+    t0 = time.perf_counter()
+    rows = cl.compare(paths["rotor_fmu"], fmus, args.speeds, args.duration, args.engage,
+                      scheduler=args.scheduler)
+    front = None
+    if not args.no_pareto:
+        print("Pareto fronts at 60 and 100 kt (effort weight swept):")
+        front = cl.pareto(paths["rotor_fmu"], paths["hhc_fmu"], paths["plants"])
+    wall = time.perf_counter() - t0
+    table = cl.per_load_table(rows)
+    print(f"{'V [kt]':>6} {'ctrl':>4} {'loads':>5} " + " ".join(f"{k:>15}" for k in
+                                                               ("Fz", "Fz_hub", "Fx", "Fy",
+                                                                "Mx", "My")) + "    J red.")
+    for r in rows:
+        cells = " ".join(f"{r['baseline'][k]:7.1f}>{r['closed_loop'][k]:7.1f}"
+                         for k in ("Fz", "Fz_hub", "Fx", "Fy", "Mx", "My"))
+        jr = r["J_reduction_percent"]
+        print(f"{r['speed_kt']:6.0f} {r['controller']:>4} {r['loads']:>5} {cells} "
+              f"{'n/a' if jr is None else f'{jr:7.1f} %'}")
+    doc = {"description": "Fz-only ('fz') against all-hub-loads ('all') control on the nonlinear "
+                          "rotor FMU, H-infinity (tuned weights: 2x2 for fz, MIMO for all) and "
+                          "HHC (fixed T); 4/rev amplitudes in N (forces) and N m (moments); J = "
+                          "sum_k w_k (F_kc^2 + F_ks^2), forces w = 1, moments w = 1/R^2.",
+           "duration_s": args.duration, "engage_time_s": args.engage, "wall_s": wall,
+           "weights": DEFAULT_LOAD_WEIGHTS,
+           "conditions": rows, "per_load": table, "pareto": front}
+    out = Path(args.out) if args.out else BUILD / "compare_all_loads.json"
+    _write_json(out, doc)
+    figs = cl.plot(rows, front, Path(args.figures))
+    print(f"wrote {out} and {', '.join(str(p) for p in figs)} ({wall:.0f} s)")
+    return 0
+
+
 def cmd_compare(args) -> int:
     from cosim.campaign import campaign
     from cosim.plots_run import plot_compare
 
     _check_campaign_args(args)
+    if args.loads == "all":
+        return _compare_all_loads(args)
     paths = _pipeline().ensure(["rotor_fmu", "hinf_fmu", "hhc_fmu"])
     rotor = paths["rotor_fmu"]
     print(f"compare H-infinity and HHC (60 kt model / T-matrix) at "
@@ -630,9 +706,9 @@ def cmd_compare(args) -> int:
                           "from the 60 kt DC gains, fixed) on the nonlinear rotor FMU.",
            "duration_s": args.duration, "engage_time_s": args.engage, "wall_s": wall,
            "conditions": rows}
-    _write_json(Path(args.out), doc)
+    _write_json(Path(args.out or BUILD / "compare.json"), doc)
     fig = plot_compare(rows, Path(args.figures), args.duration, args.engage)
-    print(f"wrote {args.out} and {fig} ({wall:.1f} s)")
+    print(f"wrote {args.out or BUILD / 'compare.json'} and {fig} ({wall:.1f} s)")
     return 0
 
 
@@ -817,6 +893,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hinf: H-infinity with the paper's weights (default); hinf-tuned: "
                    "H-infinity with the tuned weights; hhc: classical HHC, T fixed; hhc-rls: "
                    "HHC with T identified online")
+    p.add_argument("--loads", choices=("fz", "all"), default="fz",
+                   help="fz: control the 4/rev vertical force (the paper's problem, default); "
+                   "all: the 4/rev Fx, Fy, Fz, Mx, My with 3, 4 and 5/rev flaps (hinf, hhc, "
+                   "hhc-rls)")
     p.add_argument("--log-every", type=int, default=1, metavar="N",
                    help="log every N-th communication point (1/16 revolution each; default 1)")
     p.add_argument("--model", default="paper", choices=sorted(MODEL_NAMES),
@@ -891,6 +971,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default="paper", choices=sorted(MODEL_NAMES),
                    help="rotor model of the rotor FMU (default paper; logs in "
                    "build/runs/<model>/)")
+    p.add_argument("--controller", choices=tuple(_controllers()), default="hinf",
+                   help="controller FMU (default hinf: the paper's H-infinity)")
+    p.add_argument("--loads", choices=("fz", "all"), default="fz",
+                   help="fz (default) or all hub loads (hinf, hhc, hhc-rls)")
     p.set_defaults(func=cmd_campaign)
 
     p = sub.add_parser("export-ssp", help="the closed loop as an SSP package -> build/obc_loop.ssp")
@@ -908,7 +992,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
                    help="seconds to wait for the --scheduler to accept a connection "
                    "(default %(default)s)")
-    p.add_argument("--out", default=str(BUILD / "compare.json"))
+    p.add_argument("--loads", choices=("fz", "all"), default="fz",
+                   help="fz: H-infinity vs HHC on the vertical force (default, -> "
+                   "build/compare.json); all: Fz-only vs all-hub-loads control with both, and "
+                   "the J vs flap Pareto fronts -> build/compare_all_loads.json")
+    p.add_argument("--no-pareto", action="store_true",
+                   help="with --loads all: skip the Pareto fronts")
+    p.add_argument("--out", default=None,
+                   help="default build/compare.json or build/compare_all_loads.json")
     p.add_argument("--figures", default=str(BUILD / "figures"))
     p.set_defaults(func=cmd_compare)
 

@@ -51,3 +51,26 @@ def choice(name: str) -> ControllerChoice:
     except KeyError:
         raise ValueError(f"controller: must be one of {', '.join(CONTROLLERS)}, "
                          f"got {name!r}") from None
+
+
+#: the all-hub-loads controllers (``loads = "all"``): H-infinity (the MIMO design, tuned
+#: weights) and the two HHC variants with the 10 x 6 T-matrix
+ALL_LOADS = {"hinf": "hinf_all_fmu", "hhc": "hhc_fmu", "hhc-rls": "hhc_fmu"}
+
+
+def for_loads(name: str, loads: str = "fz") -> tuple[str, dict]:
+    """(artefact, FMU start values) of controller ``name`` for the control problem ``loads``
+    ("fz": Fz_4c, Fz_4s -> eta_4c, eta_4s; "all": the 10 load harmonics -> the 6 flap
+    harmonics)."""
+    c = choice(name)
+    if loads == "fz":
+        return c.artefact, dict(c.params)
+    if loads != "all":
+        raise ValueError(f"loads: must be fz or all, got {loads!r}")
+    if name not in ALL_LOADS:
+        raise ValueError(f"controller {name!r} has no all-loads version: use one of "
+                         f"{', '.join(ALL_LOADS)} with loads all")
+    params = dict(c.params)
+    if ALL_LOADS[name] == "hhc_fmu":
+        params["loads"] = "all"
+    return ALL_LOADS[name], params

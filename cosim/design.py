@@ -139,3 +139,46 @@ def print_table(doc: dict) -> None:
         print(f"{e['speed_kt']:7.0f} {str(e['stable']):>6} {red:8.1f}%"
               f" {e['S_peak']:7.3f} {e['T_peak']:7.3f} {e['gain_margin_db'][0]:6.2f}/"
               f"{e['gain_margin_db'][1]:6.2f} {e['phase_margin_deg']:8.1f}")
+
+
+def run_all_loads(plants_path: Path, out: Path, design_speed_kt: float = 60.0,
+                  preset: str = "tuned", progress=print) -> dict:
+    """MIMO H-infinity design for all hub loads (:func:`controller.hinf_mimo.design`) on the
+    all-loads model identified at ``design_speed_kt`` (the ``mimo`` entry of
+    ``plants.json``), with the weights of ``preset``; evaluated on every identified all-loads
+    model (closed-loop stability, S(0) on the loads the flaps reach).  Writes ``out``
+    (``controller_all.json``, the controller FMU's document)."""
+    from controller.hinf_mimo import PRESETS as MIMO_PRESETS
+    from controller.hinf_mimo import closed_loop
+    from controller.hinf_mimo import design as mimo_design
+    from controller.identification import realise
+    from controller.plants import load_mimo_models
+
+    if preset not in MIMO_PRESETS:
+        raise ValueError(f"preset: must be one of {', '.join(MIMO_PRESETS)}, got {preset!r}")
+    models = load_mimo_models(plants_path)
+    by_speed = {m.speed_kt: m for m in models}
+    if design_speed_kt not in by_speed:
+        raise ValueError(f"no all-loads model at {design_speed_kt:g} kt in {plants_path}")
+    m0 = by_speed[design_speed_kt]
+    d = mimo_design(realise(m0), preset, inputs=m0.outputs, outputs=m0.inputs,
+                    design_speed_kt=design_speed_kt)
+    doc = d.to_json()
+    ev = []
+    for m in models:
+        S, _ = closed_loop(realise(m), d.K)
+        poles = S.poles()
+        S0 = np.real(S(0))
+        sv = np.linalg.svd(S0, compute_uv=False)
+        ev.append({"speed_kt": m.speed_kt, "stable": bool(np.all(poles.real < 0)),
+                   "max_pole_real": float(np.max(poles.real)),
+                   "S0_singular_values": sv.tolist()})
+        if progress is not None:
+            state = "stable" if ev[-1]["stable"] else "UNSTABLE"
+            progress(f"  {m.speed_kt:5.0f} kt: closed loop {state}"
+                     f" (slowest pole {ev[-1]['max_pole_real']:.3f} rad/s), S(0) singular "
+                     f"values {sv.min():.3g}..{sv.max():.3g}")
+    doc["evaluation"] = ev
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1) + "\n")
+    return doc

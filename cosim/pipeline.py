@@ -83,6 +83,12 @@ GRAPH: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
     "hinf_tuned_fmu": ("HinfControllerTuned.fmu", ("controller_tuned",),
                        ("cosim/cfmu/*.py", "cosim/cfmu/*.c", "cosim/cfmu/*.h",
                         "cosim/fmu_build.py")),
+    "controller_all": ("controller_all.json", ("plants",),
+                       ("controller/hinf_mimo.py", "controller/identification.py",
+                        "controller/plants.py", "cosim/design.py")),
+    "hinf_all_fmu": ("HinfControllerAll.fmu", ("controller_all",),
+                     ("cosim/cfmu/*.py", "cosim/cfmu/*.c", "cosim/cfmu/*.h",
+                      "cosim/fmu_build.py")),
     "hhc_fmu": ("HHCController.fmu", ("plants",),
                 ("controller/hhc.py", "controller/plants.py", "cosim/slaves/*.py",
                  "cosim/fmu_build.py", "cosim/cshim/*.py", "cosim/cshim/*.c",
@@ -93,9 +99,11 @@ ORDER = tuple(GRAPH)
 TITLES = {"trim": "trim", "rotor_fmu": "rotor FMU", "plants": "identification",
           "controller": "H-infinity design", "hinf_fmu": "H-infinity controller FMU",
           "hhc_fmu": "HHC controller FMU", "controller_tuned": "H-infinity design (tuned)",
-          "hinf_tuned_fmu": "H-infinity controller FMU (tuned)"}
+          "hinf_tuned_fmu": "H-infinity controller FMU (tuned)",
+          "controller_all": "H-infinity design (all hub loads)",
+          "hinf_all_fmu": "H-infinity controller FMU (all hub loads)"}
 #: JSON artefacts a user may edit by hand (kept when valid, downstream remade)
-EDITABLE = ("trim", "plants", "controller", "controller_tuned")
+EDITABLE = ("trim", "plants", "controller", "controller_tuned", "controller_all")
 #: allowed RK4 steps per revolution (the rotor FMU's bounds)
 STEPS_PER_REV_RANGE = (8, 2048)
 
@@ -300,7 +308,9 @@ class Pipeline:
                 "controller": {"design_speed_kt": self.design_speed_kt},
                 "controller_tuned": {"design_speed_kt": self.design_speed_kt,
                                      "preset": "tuned"},
-                "hinf_fmu": {}, "hinf_tuned_fmu": {},
+                "controller_all": {"design_speed_kt": self.design_speed_kt,
+                                   "preset": "tuned"},
+                "hinf_fmu": {}, "hinf_tuned_fmu": {}, "hinf_all_fmu": {},
                 "hhc_fmu": {"design_speed_kt": self.design_speed_kt}}[name]
 
     def inputs(self, name: str, settings: dict | None = None) -> dict:
@@ -579,6 +589,24 @@ class Pipeline:
                         "'HinfControllerTuned')",
                         str(self.path("controller_tuned").resolve()))
 
+    def _make_hinf_all_fmu(self) -> None:
+        read_json(self.path("controller_all"))
+        self._build_fmu("hinf_all_fmu", "import sys; from pathlib import Path; "
+                        "from cosim.fmu_build import build_controller_fmu; "
+                        "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]), "
+                        "'HinfControllerAll')",
+                        str(self.path("controller_all").resolve()))
+
+    def _make_controller_all(self, design_speed_kt=None) -> None:
+        from cosim.design import run_all_loads
+
+        v = self.design_speed_kt if design_speed_kt is None else float(design_speed_kt)
+        with tempfile.TemporaryDirectory(prefix=".tmp-controller-", dir=self.build) as tmp:
+            out = Path(tmp) / "controller_all.json"
+            run_all_loads(self.path("plants"), out, v, "tuned", progress=self._say)
+            os.replace(out, self.path("controller_all"))
+        self._stamp("controller_all", {"design_speed_kt": v, "preset": "tuned"})
+
     def _make_hhc_fmu(self) -> None:
         self._build_fmu("hhc_fmu", "import sys; from pathlib import Path; "
                         "from cosim.fmu_build import build_hhc_fmu; "
@@ -587,7 +615,7 @@ class Pipeline:
                         str(self.path("plants").resolve()), repr(self.design_speed_kt))
 
     def _make_plants(self, speeds_kt=None) -> None:
-        from cosim.identify import run
+        from cosim.identify import run, run_all
 
         speeds = list(self.speeds_kt if speeds_kt is None else speeds_kt)
         if numba_cache_is_cold():
@@ -596,6 +624,8 @@ class Pipeline:
         with tempfile.TemporaryDirectory(prefix=".tmp-plants-", dir=self.build) as tmp:
             out = Path(tmp) / "plants.json"
             run(self.path("rotor_fmu"), speeds, out, self.figures, progress=self._say)
+            # the all-loads models (10 loads x 6 flap harmonics) beside the 2x2 ones
+            run_all(self.path("rotor_fmu"), speeds, out, self.figures, progress=self._say)
             os.replace(out, self.path("plants"))
         self._stamp("plants", {"speeds_kt": sorted(float(v) for v in speeds),
                                "model": "paper"})

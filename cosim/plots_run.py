@@ -9,7 +9,9 @@ import numpy as np
 
 from cosim.controllers import CONTROLLERS
 
-CONTROLLER_LABELS = {k: c.label for k, c in CONTROLLERS.items()}
+CONTROLLER_LABELS = {k: c.label for k, c in CONTROLLERS.items()} | {
+    "hinf-all": "H-infinity, all hub loads", "hhc-all": "HHC, all hub loads",
+    "hhc-rls-all": "HHC (RLS), all hub loads"}
 #: revolutions shown in the zoom panel of Fz(t)
 ZOOM_REVOLUTIONS = 3
 
@@ -134,7 +136,34 @@ def plot_run(run, fig_dir: Path, speed_kt: float, controller: str = "hinf",
     p2 = fig_dir / f"run_{speed_kt:g}kt_{tag}_Fz.png"
     fig.savefig(p2, dpi=110)
     plt.close(fig)
-    return [p1, p2]
+    if len(run.commands) <= 2:
+        return [p1, p2]
+    # all-loads control: every load's 4/rev amplitude and every flap harmonic
+    fig, ax = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    for k in ("Fz", "Fz_hub", "Fx", "Fy"):
+        if f"{k}_4c" in run.rotor:
+            ax[0].plot(run.time, np.hypot(run.rotor[f"{k}_4c"], run.rotor[f"{k}_4s"]), lw=0.9,
+                       label=f"|{k}_4|" + (" (eq. 10)" if k == "Fz" else
+                                          " (root shear)" if k == "Fz_hub" else ""))
+    for k in ("Mx", "My"):
+        ax[1].plot(run.time, np.hypot(run.rotor[f"{k}_4c"], run.rotor[f"{k}_4s"]), lw=0.9,
+                   label=f"|{k}_4|")
+    for name, v in run.commands.items():
+        ax[2].plot(run.time, np.degrees(v), lw=0.9, label=name)
+    ax[0].set_ylabel("4/rev force amplitude [N]")
+    ax[1].set_ylabel("4/rev hub moment [N m]")
+    ax[2].set_ylabel("flap harmonics [deg]")
+    ax[2].set_xlabel("time [s]")
+    for a in ax:
+        mark(a)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="best", ncol=3)
+    ax[0].set_title(f"{label}\n4/rev hub loads and the 3, 4, 5/rev flap commands", fontsize=10)
+    fig.tight_layout()
+    p3 = fig_dir / f"run_{speed_kt:g}kt_{tag}_loads.png"
+    fig.savefig(p3, dpi=110)
+    plt.close(fig)
+    return [p1, p2, p3]
 
 
 def plot_compare(rows, fig_dir: Path, duration_s: float | None = None,

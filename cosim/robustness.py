@@ -176,10 +176,12 @@ def judge(run, rev_s: float) -> dict:
 
     Stability is judged on the 4/rev amplitude over the second half of the time after
     engagement: the loop is called unstable when the largest amplitude of the last quarter
-    exceeds that of the quarter before by more than 5 % (plus 1 % of the baseline: the noise
-    floor), when anything is not finite, or when the flap limit still acts at the end (a
-    diverging loop held by the actuator limit).  A stable but slowly converging loop passes;
-    its slowness shows in ``t90_s`` and ``reduction_percent``.
+    exceeds that of the quarter before by more than 5 % (plus 1 % of the baseline and 1 mN:
+    the noise floor), when anything is not finite, or when the flap limit still acts at the
+    end (a diverging loop held by the actuator limit).  A stable but slowly converging loop
+    passes; its slowness shows in ``t90_s`` and ``reduction_percent``.  Without a baseline
+    (hover: 1e-11 N) nothing excites the loop and an unstable one would not grow out of the
+    round-off within the run: ``judged`` is then false (unless the run visibly diverged).
 
     Returns
     -------
@@ -196,11 +198,14 @@ def judge(run, rev_s: float) -> dict:
     base = out["baseline_Fz4_N"]
     after = t >= run.engage_time
     finite = bool(np.all(np.isfinite(amp)))
+    # floor: 1 % of the baseline (noise), and 1 mN where there is no baseline (hover, where
+    # an unexcited loop cannot show its stability in the amplitude: see ``judged``)
     growing = finite and q3.any() and q4.any() and (
-        amp[q4].max() > 1.05 * amp[q3].max() + 0.01 * base)
+        amp[q4].max() > 1.05 * amp[q3].max() + 0.01 * base + 1e-3)
     sat = run.flags.get("saturated")
     saturated_end = bool(sat is not None and np.any(sat[q4] > 0.5))
     out["stable"] = bool(finite and not growing and not saturated_end)
+    out["judged"] = bool(base > 1e-3 or not out["stable"])
     out["growing"] = bool(growing)
     out["saturated_at_end"] = saturated_end
     out["peak_over_baseline"] = (float(np.nanmax(amp[after]) / base)
@@ -451,7 +456,8 @@ def verify(rows: list[dict], flap_limit_deg: float = 2.0) -> list[dict]:
             "nominal reduction >= 95 %": (red >= NOMINAL_REDUCTION_PERCENT) if has else None,
             "t90 <= 2 s": (nom.get("t90_s") is not None and nom["t90_s"] <= T90_S)
             if has else None,
-            "stable at |phase| 85 deg, gain 0.5..2": all(row["phase_cases_stable"]),
+            "stable at |phase| 85 deg, gain 0.5..2": all(row["phase_cases_stable"])
+            if has or not all(row["phase_cases_stable"]) else None,
             "K_theta +-40 %, |phase| 45 deg: >= 90 %":
                 (det_min is not None and det_min >= DETUNED_REDUCTION_PERCENT) if has else None,
             "10 % noise: <= 1 point lost": (loss is not None and loss <= NOISE_LOSS_POINTS)

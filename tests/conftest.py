@@ -101,6 +101,59 @@ def hhc_fmu(tmp_path_factory, rotor_records, rotor_models, fmu_dir):
 
 
 @pytest.fixture(scope="session")
+def mimo_records(rotor_fmu):
+    """Six-input step experiments (3, 4, 5/rev flaps -> 10 load harmonics) at 0, 60, 100 kt."""
+    from controller.plants import MIMO_INPUTS, MIMO_OUTPUTS
+    from cosim.identify import collect
+
+    return collect(rotor_fmu, (0.0, 60.0, 100.0), progress=None, inputs=MIMO_INPUTS,
+                   outputs=MIMO_OUTPUTS)
+
+
+@pytest.fixture(scope="session")
+def mimo_models(mimo_records):
+    from controller.plants import identify_mimo
+
+    return identify_mimo(mimo_records)
+
+
+@pytest.fixture(scope="session")
+def mimo_plants(tmp_path_factory, rotor_records, rotor_models, mimo_records, mimo_models):
+    """A plants.json with the session's 2x2 models and their all-loads ``mimo`` entry."""
+    from controller.plants import mimo_json, plants_json
+
+    doc = plants_json(rotor_models, rotor_records)
+    doc["mimo"] = mimo_json(mimo_models, mimo_records)
+    path = tmp_path_factory.mktemp("mimo") / "plants.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+@pytest.fixture(scope="session")
+def hhc_all_fmu(tmp_path_factory, mimo_plants, fmu_dir):
+    """HHCController.fmu with the 2x2 and the 10x6 (T_all) T-matrices of 60 kt."""
+    d = tmp_path_factory.mktemp("hhc_all")
+    build_fmus(d, fmu_dir / "trim.json", None, mimo_plants)
+    return d / "HHCController.fmu"
+
+
+@pytest.fixture(scope="session")
+def hinf_all_design(tmp_path_factory, mimo_plants):
+    from cosim.design import run_all_loads
+
+    out = tmp_path_factory.mktemp("hinf_all") / "controller_all.json"
+    return run_all_loads(mimo_plants, out, 60.0, "tuned", progress=None), out
+
+
+@pytest.fixture(scope="session")
+def hinf_all_fmu(hinf_all_design):
+    from cosim.fmu_build import build_controller_fmu
+
+    doc, path = hinf_all_design
+    return build_controller_fmu(path.parent, path, "HinfControllerAll")
+
+
+@pytest.fixture(scope="session")
 def session_build(tmp_path_factory, fmu_dir, rotor_fmu, controller_fmu, hhc_fmu):
     """A build/ folder with the session's artefacts and no stamps (everything `obc` checks
     for); tests copy it and never write into it."""

@@ -178,3 +178,71 @@ def test_monte_carlo_on_dask_is_deterministic(rotor_fmu, controller_fmu):
     tab = rb.table(a)
     assert tab[0]["samples"] == 3 and tab[0]["nominal_reduction_percent"] == \
         a[0]["reduction_percent"]
+
+
+# ---------------------------------------------------------------------------- tuned preset
+def _rotation_stable(G, K, gain, phi):
+    """Closed loop of the paper-sign K on G with the actuator g R(phi) at the plant input."""
+    c, s = math.cos(phi), math.sin(phi)
+    M = gain * np.array([[c, -s], [s, c]])
+    A = np.block([[G.A, G.B @ M @ K.C], [K.B @ G.C, K.A]])
+    return bool(np.max(np.linalg.eigvals(A).real) < 0)
+
+
+def test_tuned_preset_meets_its_linear_targets(tuned_design, rotor_models):
+    """On the session's identified models: steady reduction >= 95 %, a multivariable balanced
+    disk margin >= 1.7 and stability for an actuator phase error of +-85 deg at gains 0.5 and
+    2 (the nonlinear figures are checked by obc verify; the closing note has them)."""
+    from controller import robust
+    from controller.hinf import evaluate, plant
+
+    K = tuned_design.K
+    for m in rotor_models:
+        G = plant(m)
+        ev = evaluate(m, K, np.array([1.0, 0.3]))
+        assert ev.stable and ev.reduction_percent >= 95.0, (m.speed_kt, ev.reduction_percent)
+        for g in (0.5, 1.0, 2.0):
+            for ph in (-85.0, 85.0):
+                assert _rotation_stable(G, K, g, math.radians(ph)), (m.speed_kt, g, ph)
+    m60 = [m for m in rotor_models if m.speed_kt == 60.0][0]
+    dm = robust.disk_margins(m60, K)
+    assert dm["input"].multivariable.alpha >= 1.7
+    # the paper's weights are slower but tolerate more phase error; the tuned ones cannot take
+    # a 95 deg error at gain 2 (the one-revolution measurement window is a 0.08 s delay)
+    assert not all(_rotation_stable(plant(m), K, 2.0, math.radians(100.0)) for m in rotor_models)
+
+
+def test_tuned_fmu_is_fast_and_tolerates_85_degrees(rotor_fmu, tuned_fmu):
+    nominal = rb.run_sample(str(rotor_fmu), str(tuned_fmu), "hinf-tuned", 100.0,
+                            rb.draw_samples(1)[0], 12.0, 2.0, 142.6)
+    assert nominal["stable"] and nominal["reduction_percent"] >= 95.0
+    assert nominal["t90_s"] <= 2.0 and nominal["peak_over_baseline"] <= 1.0 + 1e-6
+    s = rb.grid_samples(gains=(2.0,), phases_deg=(85,))[0]
+    lag = rb.run_sample(str(rotor_fmu), str(tuned_fmu), "hinf-tuned", 100.0, s, 30.0, 2.0,
+                        142.6)
+    assert lag["stable"] and lag["reduction_percent"] > 80.0
+
+
+# ---------------------------------------------------------------------------- command line
+def test_obc_robustness_and_verify_write_their_documents(session_build, tmp_path, monkeypatch):
+    import json
+    import shutil
+
+    from cosim import cli
+
+    shutil.copytree(session_build, tmp_path / "build")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["robustness", "--samples", "2", "--controllers", "hinf", "hhc",
+                     "--duration", "6", "--engage", "2"]) == 0
+    doc = json.loads((tmp_path / "build" / "robustness.json").read_text())
+    assert len(doc["results"]) == 4 and doc["seed"] == 0 and doc["kind"] == "monte-carlo"
+    for r in doc["results"]:
+        for k in ("controller", "speed_kt", "seed", "stable", "reduction_percent",
+                  "max_eta_deg", "t90_s", "drawn"):
+            assert k in r
+    assert (tmp_path / "build" / "figures" / "robustness.png").exists()
+    assert cli.main(["verify", "--controllers", "hhc", "--speeds", "100", "--duration",
+                     "8"]) == 0
+    v = json.loads((tmp_path / "build" / "verify.json").read_text())
+    assert len(v["results"]) == len(rb.REQUIREMENT_CASES)
+    assert v["verification"][0]["checks"]["t90 <= 2 s"] is True
