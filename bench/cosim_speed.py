@@ -22,28 +22,32 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def closed_loop(model: str = "paper") -> float:
+def closed_loop(model: str = "paper", loads: str = "fz") -> float:
     from cosim.master import run_closed_loop
 
-    rotor, ctrl = ROOT / "build" / "EC145Rotor.fmu", ROOT / "build" / "HinfController.fmu"
+    name = "HinfController.fmu" if loads == "fz" else "HinfControllerAll.fmu"
+    rotor, ctrl = ROOT / "build" / "EC145Rotor.fmu", ROOT / "build" / name
     if not ctrl.exists():
-        sys.exit("build/HinfController.fmu missing: run 'obc run' once first")
-    run_closed_loop(rotor, ctrl, 100.0, 0.1, model=model)  # warm caches
+        sys.exit(f"build/{name} missing: run 'obc run{'' if loads == 'fz' else ' --loads all'}'"
+                 " once first")
+    kw = {"model": model, "loads": loads}
+    run_closed_loop(rotor, ctrl, 100.0, 0.1, **kw)  # warm caches
     best = load = float("inf")
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(5):
             t0 = time.perf_counter()
-            run_closed_loop(rotor, ctrl, 100.0, 0.0, model=model)
+            run_closed_loop(rotor, ctrl, 100.0, 0.0, **kw)
             load = min(load, time.perf_counter() - t0)
             t0 = time.perf_counter()
-            run_closed_loop(rotor, ctrl, 100.0, 20.0, log_path=Path(tmp) / "run.csv",
-                            model=model)
+            run_closed_loop(rotor, ctrl, 100.0, 20.0, log_path=Path(tmp) / "run.csv", **kw)
             best = min(best, time.perf_counter() - t0)
     rtf = 20.0 / (best - load)
-    target = 150.0 if model == "paper" else 30.0  # issue 13 (paper), issues 11-12
-    print(f"closed loop 20 s at 100 kt, {model} rotor model, best of 5: {best:.2f} s incl. "
+    # issue 13 (paper), issues 11-12 (station models), issue 15 (all loads, MIMO controller)
+    target = (150.0 if loads == "fz" else 100.0) if model == "paper" else 30.0
+    what = f"{model}" + ("" if loads == "fz" else ", all hub loads, 10x6 H-infinity")
+    print(f"closed loop 20 s at 100 kt, {what}, best of 5: {best:.2f} s incl. "
           f"load+init {load:.2f} s")
-    print(f"closed-loop real-time factor ({model}, higher is better): measured {rtf:.0f}x, "
+    print(f"closed-loop real-time factor ({what}, higher is better): measured {rtf:.0f}x, "
           f"target >= {target:.0f}x, {'PASS' if rtf >= target else 'FAIL'}")
     return rtf
 
@@ -70,5 +74,7 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--campaign", action="store_true")
     ap.add_argument("--model", default="paper", help="rotor model (paper, vibration, ...)")
+    ap.add_argument("--loads", default="fz", choices=("fz", "all"),
+                    help="all: the all-loads loop with the MIMO H-infinity controller FMU")
     a = ap.parse_args()
-    campaign() if a.campaign else closed_loop(a.model)
+    campaign() if a.campaign else closed_loop(a.model, a.loads)

@@ -193,6 +193,19 @@ def pole_parameters(den) -> tuple[float, float, float, float]:
     return tuple(out)
 
 
+def _multistart(resid, starts, lo, hi):
+    """The best bounded least-squares solution of ``resid`` over the starting points (each
+    clipped just inside the bounds)."""
+    best = None
+    for s0 in starts:
+        x0 = np.clip(np.asarray(s0, float), lo * (1 + 1e-9), hi * (1 - 1e-9))
+        r = least_squares(resid, x0, bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12,
+                          gtol=1e-12, max_nfev=400)
+        if best is None or r.cost < best.cost:
+            best = r
+    return best
+
+
 def fit_tf4(u: np.ndarray, y: np.ndarray, Ts: float, *, w_bounds=None,
             z_bounds=(0.05, 3.0), starts=None) -> TFFit:
     """Fit a 4-pole, 3-zero continuous-time model to sampled input/output data.
@@ -232,13 +245,7 @@ def fit_tf4(u: np.ndarray, y: np.ndarray, Ts: float, *, w_bounds=None,
     def resid(th):
         return _project(th, u, y, Ts)[2] - y
 
-    best = None
-    for s0 in starts:
-        x0 = np.clip(np.asarray(s0, float), lo * (1 + 1e-9), hi * (1 - 1e-9))
-        r = least_squares(resid, x0, bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12,
-                          gtol=1e-12, max_nfev=400)
-        if best is None or r.cost < best.cost:
-            best = r
+    best = _multistart(resid, starts, lo, hi)
     den, b, y_hat = _project(best.x, u, y, Ts)
     num = b[::-1]  # descending powers: b3 s^3 + b2 s^2 + b1 s + b0
     return TFFit(num=num, den=den, fit_percent=nrmse_fit(y, y_hat), y_hat=y_hat)
@@ -364,13 +371,7 @@ def fit_column(u: np.ndarray, Y: np.ndarray, Ts: float, *, w_bounds=None,
     def resid(th):
         return ((_project_column(th, u, Y, Ts)[2] - Y) * W).ravel()
 
-    best = None
-    for s0 in starts:
-        x0 = np.clip(np.asarray(s0, float), lo * (1 + 1e-9), hi * (1 - 1e-9))
-        r = least_squares(resid, x0, bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12,
-                          gtol=1e-12, max_nfev=400)
-        if best is None or r.cost < best.cost:
-            best = r
+    best = _multistart(resid, starts, lo, hi)
     den, B, Y_hat = _project_column(best.x, u, Y, Ts)
     fits = np.array([nrmse_fit(Y[:, i], Y_hat[:, i]) for i in range(Y.shape[1])])
     Yc = (Y - Y.mean(axis=0)) * W

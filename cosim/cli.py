@@ -444,10 +444,17 @@ def _print_plants(doc: dict) -> None:
         print(f"{c['speed_kt']:7.0f} {min(fits):7.2f}% {min(damp):6.3f}-{max(damp):5.3f} "
               f"{min(tau):7.3f}-{max(tau):6.3f} {c['bandwidth_rad_s']:7.2f} r/s "
               f"{c['peak_N_per_rad'] * math.pi / 180:8.0f} N/deg")
+    if "mimo" in doc:
+        print("\nall-loads model (10 load harmonics x 6 flap harmonics): element fits")
+        print(f"{'V [kt]':>7} {'min fit':>8} {'median':>8} {'states':>7}")
+        for c in doc["mimo"]["conditions"]:
+            fits = sorted(e["fit_percent"] for e in c["elements"])
+            print(f"{c['speed_kt']:7.0f} {fits[0]:7.2f}% {fits[len(fits) // 2]:7.2f}% "
+                  f"{c.get('states', ''):>7}")
 
 
 def cmd_identify(args) -> int:
-    from cosim.identify import run
+    from cosim.identify import run, run_all
     from cosim.pipeline import numba_cache_is_cold
 
     _check_speeds(args.speeds)
@@ -455,7 +462,8 @@ def cmd_identify(args) -> int:
     fmu = Path(args.fmu)
     out = Path(args.out) if args.out else BUILD / (
         "plants.json" if args.model == "paper" else f"plants_{args.model}.json")
-    print(f"Identification: 1 deg steps in eta_4c and eta_4s at "
+    print(f"Identification: 1 deg steps in eta_4c and eta_4s (2x2 Fz model), then in each of "
+          f"eta_3c..eta_5s (10x6 all-loads model) at "
           f"{', '.join(f'{v:g}' for v in args.speeds)} kt on {fmu} ({args.model} model)")
     t0 = time.perf_counter()
     pipe = _pipeline(args)
@@ -472,6 +480,7 @@ def cmd_identify(args) -> int:
             print("  (first load of this rotor core on this machine: numba compiles its "
                   "kernels, about 15 s, cached for later runs)", flush=True)
         doc = run(fmu, args.speeds, out, Path(args.figures), model=args.model)
+        doc = run_all(fmu, args.speeds, out, Path(args.figures), model=args.model)
     _print_plants(doc)
     print(f"wrote {out} and figures in {args.figures} ({time.perf_counter() - t0:.1f} s)")
     return 0
@@ -712,20 +721,16 @@ def cmd_compare(args) -> int:
     return 0
 
 
-def cmd_robustness(args) -> int:
-    from cosim import robustness as rb
+def _robustness_setup(args, speeds) -> tuple[list[str], dict, dict]:
+    """Checks and artefacts of ``obc robustness`` and ``obc verify``: the controllers, the
+    built FMUs and the nominal 4/rev baseline amplitude [N] per speed (from the trim table)."""
     from cosim.pipeline import read_json
-    from cosim.plots_robustness import plot_grid, plot_monte_carlo
 
-    speeds = _check_speeds(args.speeds)
     _check_times(args)
-    _check_positive_int(args.samples, "--samples")
     if args.engage < 1.0:
         raise UsageError(f"--engage {args.engage:g}: the baseline is the second before "
                          f"engagement, so engage at 1 s or later")
     _check_positive_int(args.workers, "--workers")
-    if args.scheduler is not None:
-        check_scheduler(args.scheduler, args.connect_timeout)
     ctrls = list(dict.fromkeys(args.controllers))
     arts = sorted({CONTROLLER_ARTEFACTS[c] for c in ctrls})
     paths = _pipeline().ensure(["rotor_fmu", "trim", *arts])
@@ -735,6 +740,18 @@ def cmd_robustness(args) -> int:
     if missing:
         raise UsageError(f"--speeds {', '.join(f'{v:g}' for v in missing)}: not in "
                          f"{paths['trim']} (add them with 'obc trim --speeds ...')")
+    return ctrls, paths, base
+
+
+def cmd_robustness(args) -> int:
+    from cosim import robustness as rb
+    from cosim.plots_robustness import plot_grid, plot_monte_carlo
+
+    speeds = _check_speeds(args.speeds)
+    _check_positive_int(args.samples, "--samples")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler, args.connect_timeout)
+    ctrls, paths, base = _robustness_setup(args, speeds)
     if args.grid:
         samples, spread, kind = rb.grid_samples(), None, "grid"
     else:
@@ -776,22 +793,9 @@ def cmd_robustness(args) -> int:
 
 def cmd_verify(args) -> int:
     from cosim import robustness as rb
-    from cosim.pipeline import read_json
 
     speeds = _check_speeds(args.speeds)
-    _check_times(args)
-    if args.engage < 1.0:
-        raise UsageError(f"--engage {args.engage:g}: the baseline is the second before "
-                         f"engagement, so engage at 1 s or later")
-    ctrls = list(dict.fromkeys(args.controllers))
-    arts = sorted({CONTROLLER_ARTEFACTS[c] for c in ctrls})
-    paths = _pipeline().ensure(["rotor_fmu", "trim", *arts])
-    trim = read_json(paths["trim"])
-    base = {c["speed_kt"]: math.hypot(c["Fz4c"], c["Fz4s"]) for c in trim["conditions"]}
-    missing = [v for v in speeds if v not in base]
-    if missing:
-        raise UsageError(f"--speeds {', '.join(f'{v:g}' for v in missing)}: not in "
-                         f"{paths['trim']} (add them with 'obc trim --speeds ...')")
+    ctrls, paths, base = _robustness_setup(args, speeds)
     if args.model != "paper":  # the baselines of that model (they scale the noise)
         from fmu_rotor.vibration import vibration_table
 

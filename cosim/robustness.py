@@ -175,10 +175,10 @@ def judge(run, rev_s: float) -> dict:
     """Figures of one robustness run.
 
     Stability is judged on the 4/rev amplitude over the second half of the time after
-    engagement: the loop is called unstable when the largest amplitude of the last quarter
-    exceeds that of the quarter before by more than 5 % (plus 1 % of the baseline and 1 mN:
-    the noise floor), when anything is not finite, or when the flap limit still acts at the
-    end (a diverging loop held by the actuator limit).  A stable but slowly converging loop
+    engagement: the loop is called unstable when the amplitude varies (max - min) more in the
+    last quarter than in the quarter before, by more than 5 % (plus 1 % of the baseline and
+    1 mN: the noise floor), when anything is not finite, or when the flap limit still acts at
+    the end (a diverging loop held by the actuator limit).  A stable but slowly converging loop
     passes; its slowness shows in ``t90_s`` and ``reduction_percent``.  Without a baseline
     (hover: 1e-11 N) nothing excites the loop and an unstable one would not grow out of the
     round-off within the run: ``judged`` is then false (unless the run visibly diverged).
@@ -198,10 +198,13 @@ def judge(run, rev_s: float) -> dict:
     base = out["baseline_Fz4_N"]
     after = t >= run.engage_time
     finite = bool(np.all(np.isfinite(amp)))
-    # floor: 1 % of the baseline (noise), and 1 mN where there is no baseline (hover, where
-    # an unexcited loop cannot show its stability in the amplitude: see ``judged``)
+    # the amplitude's variation (max - min) within the last quarter against the quarter
+    # before: a decaying transient, even one that overshoots and settles at a higher level,
+    # varies less and less; a growing mode varies more.  Floor: 1 % of the baseline (noise)
+    # and 1 mN where there is no baseline (hover, where an unexcited loop cannot show its
+    # stability in the amplitude: see ``judged``)
     growing = finite and q3.any() and q4.any() and (
-        amp[q4].max() > 1.05 * amp[q3].max() + 0.01 * base + 1e-3)
+        np.ptp(amp[q4]) > 1.05 * np.ptp(amp[q3]) + 0.01 * base + 1e-3)
     sat = run.flags.get("saturated")
     saturated_end = bool(sat is not None and np.any(sat[q4] > 0.5))
     out["stable"] = bool(finite and not growing and not saturated_end)
@@ -426,7 +429,8 @@ def verify(rows: list[dict], flap_limit_deg: float = 2.0) -> list[dict]:
     list of dict
         ``controller``, ``speed_kt``, the measured figures (``nominal_reduction_percent``,
         ``t90_s``, ``phase_cases_stable``, ``detuned_min_reduction_percent``,
-        ``noise_loss_points``, ``peak_over_baseline``, ``max_eta_deg``) and ``checks``
+        ``noise_loss_points``, ``peak_over_baseline``, ``max_eta_deg`` of the stable runs)
+        and ``checks``
         (requirement -> bool; None where the speed has no baseline to reduce).
     """
     names = [n for n, _ in REQUIREMENT_CASES]
@@ -444,7 +448,9 @@ def verify(rows: list[dict], flap_limit_deg: float = 2.0) -> list[dict]:
                    else float(min(det_red)))
         loss = (None if red is None or noise.get("reduction_percent") is None
                 else float(red - noise["reduction_percent"]))
-        etas = [r["max_eta_deg"] for r in by.values() if r.get("max_eta_deg") is not None]
+        # the actuator limit while the loop works: a diverging run ends at the limit anyway
+        etas = [r["max_eta_deg"] for r in by.values()
+                if r.get("max_eta_deg") is not None and r["stable"]]
         row = {"controller": c, "speed_kt": v, "nominal_reduction_percent": red,
                "t90_s": nom.get("t90_s"),
                "phase_cases_stable": [bool(r["stable"]) for r in phase],

@@ -121,6 +121,13 @@ def test_judge_tells_growth_from_slow_or_oscillating_convergence():
     conv = np.where(pre, 100.0, 5.0 + 60.0 * np.exp(-(t - 2) / 15) * np.abs(np.cos(t)))
     r = rb.judge(_run(conv, t), rev)
     assert r["stable"] and not r["growing"]
+    # a slow loop that undershoots and settles higher (the paper's H-infinity at a 75 deg
+    # phase error: 33 N at 40 s, 41 N at 60 s, 40.6 N for good): stable, although its last
+    # quarter's largest amplitude is above the quarter's before
+    slow = np.where(pre, 142.6, 40.6 + 102.0 * np.exp(-(t - 2) / 12) * np.cos(0.12 * (t - 2)))
+    q3, q4 = (t > 31) & (t <= 45.5), t > 45.5
+    assert slow[q4].max() > slow[q3].max()
+    assert rb.judge(_run(slow, t), rev)["stable"]
     # a slowly growing oscillation: unstable, though still below the baseline at the end
     grow = np.where(pre, 100.0, 1.0 * np.exp((t - 2) / 20) * np.abs(np.cos(t)))
     r = rb.judge(_run(grow, t), rev)
