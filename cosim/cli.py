@@ -748,6 +748,8 @@ def cmd_robustness(args) -> int:
     from cosim.plots_robustness import plot_grid, plot_monte_carlo
 
     speeds = _check_speeds(args.speeds)
+    if args.duration is None:
+        args.duration = 120.0 if args.grid else 60.0
     _check_positive_int(args.samples, "--samples")
     if args.scheduler is not None:
         check_scheduler(args.scheduler, args.connect_timeout)
@@ -1021,9 +1023,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="instead of random draws, map stability over actuator gain (0.5..2) x "
                    "phase error (-180..165 deg) on the nominal rotor -> "
                    "build/robustness_grid.json")
-    p.add_argument("--duration", type=float, default=60.0, metavar="S",
-                   help="simulated seconds per run (long enough for the slowest closed-loop "
-                   "mode; default %(default)s)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated seconds per run, long enough for the slowest closed-loop "
+                   "mode (default 60; 120 with --grid, whose low gains slow the loops down)")
     p.add_argument("--engage", type=float, default=2.0, metavar="S")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS")
     p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S")

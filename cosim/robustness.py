@@ -171,14 +171,16 @@ def actuator_of(sample: dict, baseline_N: float):
                     noise_seed=int(sample["seed"][0]) * 1_000_003 + int(sample["seed"][1]))
 
 
-def judge(run, rev_s: float) -> dict:
+def judge(run, rev_s: float, noise_N: float = 0.0) -> dict:
     """Figures of one robustness run.
 
     Stability is judged on the 4/rev amplitude over the second half of the time after
     engagement: the loop is called unstable when the amplitude varies (max - min) more in the
     last quarter than in the quarter before, by more than 5 % (plus 1 % of the baseline and
-    1 mN: the noise floor), when anything is not finite, or when the flap limit still acts at
-    the end (a diverging loop held by the actuator limit).  A stable but slowly converging loop
+    1 mN, plus the standard deviation ``noise_N`` of the measurement noise of the run: the
+    floor), and its mean over the last quarter is higher too (by more than that floor); when
+    anything is not finite; or when the flap limit still acts at the end (a diverging loop held
+    by the actuator limit).  A stable but slowly converging loop
     passes; its slowness shows in ``t90_s`` and ``reduction_percent``.  Without a baseline
     (hover: 1e-11 N) nothing excites the loop and an unstable one would not grow out of the
     round-off within the run: ``judged`` is then false (unless the run visibly diverged).
@@ -203,8 +205,13 @@ def judge(run, rev_s: float) -> dict:
     # varies less and less; a growing mode varies more.  Floor: 1 % of the baseline (noise)
     # and 1 mN where there is no baseline (hover, where an unexcited loop cannot show its
     # stability in the amplitude: see ``judged``)
-    growing = finite and q3.any() and q4.any() and (
-        np.ptp(amp[q4]) > 1.05 * np.ptp(amp[q3]) + 0.01 * base + 1e-3)
+    # and its mean level must rise as well: measurement noise makes the variation of a settled
+    # loop random from quarter to quarter, and its mean wander by up to about the noise's
+    # standard deviation (an HHC updated on noisy samples), so the floor includes it
+    floor = 0.01 * base + noise_N + 1e-3
+    growing = finite and q3.any() and q4.any() and bool(
+        np.ptp(amp[q4]) > 1.05 * np.ptp(amp[q3]) + floor
+        and amp[q4].mean() > amp[q3].mean() + floor)
     sat = run.flags.get("saturated")
     saturated_end = bool(sat is not None and np.any(sat[q4] > 0.5))
     out["stable"] = bool(finite and not growing and not saturated_end)
@@ -245,12 +252,13 @@ def run_sample(rotor: str, controller_fmu: str, controller: str, speed_kt: float
                "rotor_scale", "pitch_offset", "actuator_gain", "actuator_phase_deg",
                "actuator_delay_s", "noise_fraction")}}
     t0 = time.perf_counter()
+    act = actuator_of(sample, baseline_N)
     try:
         run = run_closed_loop(rotor, controller_fmu, speed_kt, duration, engage_time,
                               rotor_params=rotor_start_values(sample),
                               controller_params=choice(controller).params,
-                              actuator=actuator_of(sample, baseline_N), model=model)
-        res = judge(run, 2 * math.pi / run.meta["omega_rad_s"])
+                              actuator=act, model=model)
+        res = judge(run, 2 * math.pi / run.meta["omega_rad_s"], act.noise_N)
         res.pop("log", None)
         row.update(res)
         row["status"] = "completed"

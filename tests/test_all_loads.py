@@ -105,3 +105,25 @@ def test_comparison_rows_and_per_load_table(rotor_fmu, hhc_all_fmu):
     assert len(tab) == 6
     fz = [x for x in tab if x["load"] == "Fz"][0]
     assert fz["closed_loop"] < fz["baseline"] and fz["change_percent"] < -50.0
+
+
+def test_obc_run_loads_all_builds_and_runs_the_mimo_controller(session_build, mimo_plants,
+                                                               tmp_path, monkeypatch, capsys):
+    import shutil
+
+    from cosim import cli
+
+    shutil.copytree(session_build, tmp_path / "build")
+    shutil.copy2(mimo_plants, tmp_path / "build" / "plants.json")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "--loads", "all", "--duration", "4", "--engage", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "vibration index J" in out and "Fz_hub" in out
+    assert (tmp_path / "build" / "HinfControllerAll.fmu").exists()
+    assert (tmp_path / "build" / "figures" / "run_100kt_hinf-all_loads.png").exists()
+    with pytest.raises(SystemExit):  # argparse: hinf-tuned has no all-loads version
+        cli.main(["run", "--loads", "all", "--controller", "nope"])
+    capsys.readouterr()
+    assert cli.main(["run", "--loads", "all", "--controller", "hinf-tuned",
+                     "--duration", "2", "--engage", "1"]) == 2
+    assert "no all-loads version" in capsys.readouterr().err

@@ -128,6 +128,18 @@ def test_judge_tells_growth_from_slow_or_oscillating_convergence():
     q3, q4 = (t > 31) & (t <= 45.5), t > 45.5
     assert slow[q4].max() > slow[q3].max()
     assert rb.judge(_run(slow, t), rev)["stable"]
+    # settled at 5 N with measurement noise: the variation per quarter is random, the mean is
+    # not, so it is stable whichever quarter happens to vary more
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        noisy = np.where(pre, 142.6, 5.0 + rng.uniform(0.0, 3.0, t.size))
+        assert rb.judge(_run(noisy, t), rev)["stable"]
+    # an HHC updated on noisy samples: a level that wanders by a few N between updates (held
+    # for 0.47 s) is stable given the noise level of the run, and flagged without it
+    steps = np.repeat(rng.normal(0.0, 4.0, t.size // 47 + 1), 47)[:t.size]
+    wander = np.where(pre, 142.6, 10.0 + np.abs(steps) + 4.0 * (t > 45.5))
+    assert not rb.judge(_run(wander, t), rev)["stable"]
+    assert rb.judge(_run(wander, t), rev, noise_N=14.3)["stable"]
     # a slowly growing oscillation: unstable, though still below the baseline at the end
     grow = np.where(pre, 100.0, 1.0 * np.exp((t - 2) / 20) * np.abs(np.cos(t)))
     r = rb.judge(_run(grow, t), rev)
