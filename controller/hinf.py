@@ -58,7 +58,8 @@ class Weights:
 #:   M = 1.5 (the paper's peak bound) and Wu = 3e3 1/rad, low enough that the effort weight
 #:   does not shape the loop (the flaps move hundredths of a degree).  Linear scan on the six
 #:   identified models: stable for an actuator phase error up to 91 / 89 / 87 deg at gain
-#:   0.5 / 1 / 2 (the paper's: 125 / 105 / 95 deg, with 10 s convergence).
+#:   0.5 / 1 / 2 (the paper's weights, on the 100 kt model: 125 / 105 / 95 deg, converging in
+#:   about 14 s).  docs/robust.md has the nonlinear figures.
 PRESETS = {"paper": Weights(),
            "tuned": Weights(M=1.5, wB_rad_s=1.0, A=0.05, Wu=3e3)}
 

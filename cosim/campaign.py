@@ -828,8 +828,11 @@ def _connect(scheduler, n_workers: int, worker_retries: int, workers_timeout: fl
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
             with dask.config.set({"distributed.scheduler.allowed-failures": worker_retries}):
+                # no dashboard; the scheduler's HTTP endpoints on a free port (its default,
+                # 8787, is taken when another campaign runs on this machine: a warning)
                 cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
                                        processes=True, dashboard_address=None,
+                                       scheduler_kwargs={"dashboard_address": ":0"},
                                        silence_logs=logging.ERROR)
             client = Client(cluster)
             client.register_plugin(_ignore_sigint_plugin(), name="obc-ignore-sigint")

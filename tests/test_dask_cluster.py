@@ -165,6 +165,8 @@ def _assert_rows_close(a: dict, b: dict) -> None:
             # the signal (angles of a few degrees, thrust of 3e4 N -> 100 % scale)
             scale = 100.0 if k.endswith("_percent") else 10.0 if k.endswith("_deg") else 1.0
             assert a[k] == pytest.approx(b[k], rel=REL, abs=REL * scale), k
+        elif isinstance(a[k], dict) and isinstance(b[k], dict):  # the per-load figures
+            _assert_rows_close(a[k], b[k])
         else:
             assert a[k] == b[k], k
 
