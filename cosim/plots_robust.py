@@ -27,6 +27,16 @@ def _plt():
     return plt
 
 
+def _save(fig, path: Path) -> Path:
+    """Lay out, write (120 dpi) and close ``fig``; returns ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def exclusion_disk(alpha: float) -> tuple[float, float, bool]:
     """Disk of loop values ``L = -1/f``, ``f`` in the balanced disk ``D(alpha)``.
 
@@ -90,11 +100,7 @@ def plot_nyquist(G, K, fig_dir, omega=None, title: str = "") -> Path:
         ax.set_title(f"loop broken at the plant {at} (others closed)")
         ax.legend(fontsize=8, loc="upper left")
     fig.suptitle(title or "Loop-at-a-time Nyquist with balanced disk-margin exclusion disks")
-    fig.tight_layout()
-    path = Path(fig_dir) / "robust_nyquist.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, Path(fig_dir) / "robust_nyquist.png")
 
 
 def plot_disk_mu(G, K, fig_dir, omega=robust.OMEGA) -> Path:
@@ -112,11 +118,7 @@ def plot_disk_mu(G, K, fig_dir, omega=robust.OMEGA) -> Path:
     ax.set_title("Multivariable balanced disk margin (independent per-channel factors)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(fig_dir) / "robust_disk_mu.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, Path(fig_dir) / "robust_disk_mu.png")
 
 
 def plot_spread(spread: robust.SpreadAnalysis, fig_dir) -> Path:
@@ -142,11 +144,7 @@ def plot_spread(spread: robust.SpreadAnalysis, fig_dir) -> Path:
     a2.set_title(f"robust stability margin 1/sup mu = {mu.margin:.3g}")
     a2.grid(True, which="both", alpha=0.3)
     a2.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(fig_dir) / f"robust_spread_{spread.side}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, Path(fig_dir) / f"robust_spread_{spread.side}.png")
 
 
 def plot_gain_phase(gp: robust.GainPhaseAnalysis, fig_dir) -> Path:
@@ -169,11 +167,7 @@ def plot_gain_phase(gp: robust.GainPhaseAnalysis, fig_dir) -> Path:
     ax.set_ylabel("mu")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(fig_dir) / "robust_gain_phase.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, Path(fig_dir) / "robust_gain_phase.png")
 
 
 def plot_all(models, K, weights=None, fig_dir=".", design_speed_kt: float = 60.0,
