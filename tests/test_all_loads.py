@@ -127,3 +127,44 @@ def test_obc_run_loads_all_builds_and_runs_the_mimo_controller(session_build, mi
     assert cli.main(["run", "--loads", "all", "--controller", "hinf-tuned",
                      "--duration", "2", "--engage", "1"]) == 2
     assert "no all-loads version" in capsys.readouterr().err
+
+
+def test_obc_compare_loads_all_writes_the_document_and_a_pareto_front(
+        session_build, mimo_plants, tmp_path, monkeypatch):
+    """The comparison document's schema, and a two-point Pareto sweep per controller: more
+    effort weight, less flap and a larger J."""
+    import json
+    import shutil
+
+    from cosim import cli
+    from cosim import compare_loads as cl
+
+    shutil.copytree(session_build, tmp_path / "build")
+    shutil.copy2(mimo_plants, tmp_path / "build" / "plants.json")
+    # the session's HHC FMU has no T_all (its plants had no all-loads models): remade
+    (tmp_path / "build" / "HHCController.fmu").unlink()
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(cl, "HHC_R", (0.0, 1e9))
+    monkeypatch.setattr(cl, "HINF_WU", (3e3, 1e6))
+    orig = cl.pareto
+    monkeypatch.setattr(cl, "pareto", lambda *a, **k: orig(*a, speeds=(100.0,), duration=8.0,
+                                                          engage=2.0, **k))
+    assert cli.main(["compare", "--loads", "all", "--speeds", "60", "100", "--duration", "8",
+                     "--engage", "3"]) == 0
+    doc = json.loads((tmp_path / "build" / "compare_all_loads.json").read_text())
+    assert {(r["controller"], r["loads"]) for r in doc["conditions"]} == {
+        ("hinf", "fz"), ("hhc", "fz"), ("hinf", "all"), ("hhc", "all")}
+    for r in doc["conditions"]:
+        assert set(r["baseline"]) == {"Fz", "Fz_hub", "Fx", "Fy", "Mx", "My"}
+        for k in ("speed_kt", "J_baseline", "J_closed_loop", "max_eta_deg"):
+            assert k in r
+    # all-loads control beats Fz-only control on J at 100 kt
+    j = {(r["controller"], r["loads"]): r["J_closed_loop"] for r in doc["conditions"]
+         if r["speed_kt"] == 100.0}
+    assert j[("hhc", "all")] < j[("hhc", "fz")] and j[("hinf", "all")] < j[("hinf", "fz")]
+    for ctrl in ("hhc", "hinf"):
+        lo, hi = doc["pareto"][ctrl]["100"]
+        assert hi["final_flap_amplitude_deg"] < lo["final_flap_amplitude_deg"]
+        assert hi["J_ratio"] > lo["J_ratio"]
+    figs = tmp_path / "build" / "figures"
+    assert (figs / "compare_all_loads.png").exists() and (figs / "pareto_J_flap.png").exists()
