@@ -66,12 +66,15 @@ noisy :math:`\Delta z` over a tiny :math:`\Delta u` moves :math:`\hat T` by
 
   .. math:: \hat T \leftarrow \hat T + \frac{(\Delta z - \hat T\Delta u)\,\Delta u^T P}
             {\lambda(\delta_0^2 + |\Delta u|^2) + \Delta u^TP\Delta u}
-            - \ell\,(\hat T - T_0)
+            - \ell\,(\hat T - T_a)
 
   is scaled by :math:`1/(\delta_0^2 + |\Delta u|^2)`: an increment well below
   :math:`\delta_0` moves :math:`\hat T` in proportion to :math:`|\Delta u|` (P is dimensionless);
-* leakage :math:`\ell` (per accepted update) towards the initial :math:`T_0` against drift
-  (sigma modification);
+* leakage :math:`\ell` (per accepted update) against drift (sigma modification), towards an
+  anchor: the initial :math:`T_0`, replaced by the estimate after every well-excited update
+  (:math:`|\varphi|^2 \ge 1/2`, an increment of :math:`\delta_0` or more).  Leaking towards
+  :math:`T_0` itself made a loop whose :math:`T_0` is more than 90 deg wrong burst: converge,
+  forget what it learnt while the increments are tiny, diverge again;
 * a bound on the covariance: :math:`P \leftarrow P\,p_{max}/\mathrm{tr}P` when
   :math:`\mathrm{tr}P > p_{max}` (no wind-up), and P, :math:`\hat T` change only on an accepted
   update;
@@ -275,13 +278,17 @@ def select_tmatrix(doc: dict, outputs=OUTPUTS_ALL, inputs=INPUTS_ALL) -> np.ndar
 
 
 # ---------------------------------------------------------------------- RLS
+#: |phi|^2 of an update whose estimate becomes the leakage target (normalised RLS)
+ANCHOR_EXCITATION = 0.5
+
+
 class RLS:
     """Recursive least squares estimate of T (m x n) from increments dz = T du.
 
     Parameters
     ----------
     T0 : (m, n) array
-        Initial estimate (and the leakage target).
+        Initial estimate (and the first leakage target, see ``anchor``).
     forgetting : float
         lambda in (0, 1].
     p0 : float
@@ -307,6 +314,8 @@ class RLS:
                  noise: float = 0.0, excitation: float = 1.0):
         self.T = np.array(T0, float)
         self.T0 = self.T.copy()
+        #: the leakage target: T0, then each estimate made from a well-excited update
+        self.anchor = self.T.copy()
         n = self.T.shape[1]
         self.lam = float(forgetting)
         self.delta0 = float(normalisation)
@@ -348,7 +357,11 @@ class RLS:
         k = Pu / (self.lam + phi @ Pu)
         err = y - self.T @ phi
         if self.leak > 0.0:
-            self.T = self.T + np.outer(err, k) - self.leak * (self.T - self.T0)
+            self.T = self.T + np.outer(err, k) - self.leak * (self.T - self.anchor)
+            if self.delta0 > 0.0 and float(phi @ phi) >= ANCHOR_EXCITATION:
+                # learnt from an increment well above delta_0: keep it (a converged loop,
+                # whose increments are tiny, no longer leaks back to a T0 that may be wrong)
+                self.anchor = self.T.copy()
         else:
             self.T = self.T + np.outer(err, k)
         self.P = (self.P - np.outer(k, Pu)) / self.lam

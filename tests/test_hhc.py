@@ -260,13 +260,48 @@ def test_robust_rls_with_rate_limit_survives_any_phase_error():
         runs = [_noisy_loop(RLS(T0, forgetting=0.95, **ROBUST), seed=seed, rate=rate)
                 for seed in range(4)]
         assert max(p for _, p, _ in runs) < 5.0, (deg, runs)  # measured <= 3.4
-        # the final z is one noisy sample of a loop whose leakage pulls towards the wrong T0
-        # (measured 0.01-0.34): the median < 0.15, every seed < 0.5
+        # the final z is one noisy sample of the converged loop (measured 0.014-0.043; 0.01-0.34
+        # while the leakage pulled towards the wrong T0): the median < 0.15, every seed < 0.5
         finals = [f for _, _, f in runs]
         assert np.median(finals) < 0.15 and max(finals) < 0.5, (deg, runs)
     _, peak, _ = _noisy_loop(RLS(hhc.rotate_pairs(T_ROTOR, math.pi), forgetting=0.95,
                                  **ROBUST))
     assert peak > 20.0
+
+
+def test_robust_rls_does_not_burst_after_converging_from_a_wrong_T0():
+    """T0 113 deg wrong (K_theta + 40 % and a -45 deg actuator error on the rotor), no noise:
+    the loop converges; the leakage then pulls towards the estimate learnt from the
+    well-excited updates, not back to T0, so it stays converged.  Leaking towards T0 itself
+    (the anchor never moved) forgets and diverges again: the burst measured on the rotor."""
+    rate = math.radians(0.05)
+    T0 = hhc.rotate_pairs(T_ROTOR, math.radians(113.0))
+
+    def late_peak(est):
+        u, last, zs = np.zeros(2), None, []
+        for _ in range(600):
+            z = Z0_ROTOR + T_ROTOR @ u
+            zs.append(np.linalg.norm(z) / np.linalg.norm(Z0_ROTOR))
+            if last is not None:
+                est.update(u - last[0], z - last[1])
+            last = (u.copy(), z.copy())
+            u_new = update(u, z, est.T, np.eye(2), np.zeros((2, 2)), 0.5)
+            u = hhc.limit_rate(hhc.limit_amplitude(u_new, math.radians(2.0))[0], u, rate)[0]
+        return max(zs[200:])
+
+    est = RLS(T0, forgetting=0.95, **ROBUST)
+    assert late_peak(est) < 1e-3
+    assert not np.allclose(est.anchor, T0)
+    frozen = RLS(T0, forgetting=0.95, **ROBUST)
+    frozen_update = frozen.update
+
+    def keep_anchor(du, dz):  # the previous algorithm: the leakage target stays T0
+        out = frozen_update(du, dz)
+        frozen.anchor = T0.copy()
+        return out
+
+    frozen.update = keep_anchor
+    assert late_peak(frozen) > 0.1
 
 
 def test_plain_rls_is_the_original_algorithm():

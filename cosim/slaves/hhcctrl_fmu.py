@@ -313,6 +313,7 @@ class HHCController(Fmi2Slave):
         state = super()._get_fmu_state()
         rls = None if self._rls is None else {
             "T": _pad(self._rls.T, (M_ALL, N_ALL)), "T0": _pad(self._rls.T0, (M_ALL, N_ALL)),
+            "anchor": _pad(self._rls.anchor, (M_ALL, N_ALL)),
             "P": _pad(self._rls.P, (N_ALL, N_ALL)), "accepted": self._rls.accepted,
             "skipped": self._rls.skipped}
         state["__internal__"] = {
@@ -344,6 +345,7 @@ class HHCController(Fmi2Slave):
                                 leakage=self.rls_leakage, p_max=self.rls_p_max,
                                 noise=self.rls_noise, excitation=self.rls_excitation)
             self._rls.T = np.array(r["T"])[:m, :n]
+            self._rls.anchor = np.array(r.get("anchor", r["T0"]))[:m, :n]
             self._rls.P = np.array(r["P"])[:n, :n]
             self._rls.accepted, self._rls.skipped = r["accepted"], r["skipped"]
         self._last = None if s["last"] is None else (np.array(s["last"][0][:n]),
