@@ -833,7 +833,11 @@ def _connect(scheduler, n_workers: int, worker_retries: int, workers_timeout: fl
                 cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
                                        processes=True, dashboard_address=None,
                                        scheduler_kwargs={"dashboard_address": ":0"},
-                                       silence_logs=logging.ERROR)
+                                       # CRITICAL: a worker's heartbeat racing the scheduler's
+                                       # shutdown logs an ERROR traceback (harmless, seen once
+                                       # in a 800-run robustness campaign); task failures are
+                                       # reported through their futures anyway
+                                       silence_logs=logging.CRITICAL)
             client = Client(cluster)
             client.register_plugin(_ignore_sigint_plugin(), name="obc-ignore-sigint")
         finally:
