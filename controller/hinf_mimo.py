@@ -39,14 +39,17 @@ from dataclasses import asdict, dataclass, field
 import control
 import numpy as np
 
-from .hhc import ROTOR_RADIUS_M  # radius of the default moment weight 1/R^2, m
+from .hhc import (  # the channel orders
+    INPUTS_ALL,
+    OUTPUTS_ALL,
+    ROTOR_RADIUS_M,  # radius of the default moment weight 1/R^2, m
+)
 from .hinf import CONVENTION
 
 #: plant outputs of the all-loads problem (the controller's inputs), N and N.m
-LOAD_CHANNELS = ("Fx_4c", "Fx_4s", "Fy_4c", "Fy_4s", "Fz_4c", "Fz_4s", "Mx_4c", "Mx_4s",
-                 "My_4c", "My_4s")
+LOAD_CHANNELS = OUTPUTS_ALL
 #: plant inputs (the controller's outputs), rad
-FLAP_CHANNELS = ("eta_3c", "eta_3s", "eta_4c", "eta_4s", "eta_5c", "eta_5s")
+FLAP_CHANNELS = INPUTS_ALL
 
 
 def default_j_weights(outputs) -> np.ndarray:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .hhc import INPUTS_ALL, INPUTS_FZ, OUTPUTS_ALL, OUTPUTS_FZ  # the channel orders
 from .identification import (
     ColumnFit,
     MimoModel,
@@ -29,13 +30,12 @@ from .identification import (
     t_matrix,
 )
 
-INPUTS = ("eta_4c", "eta_4s")
-OUTPUTS = ("Fz_4c", "Fz_4s")
+INPUTS = INPUTS_FZ
+OUTPUTS = OUTPUTS_FZ
 #: Inputs of the all-loads plant: flap harmonics 3, 4, 5/rev (rad).
-MIMO_INPUTS = ("eta_3c", "eta_3s", "eta_4c", "eta_4s", "eta_5c", "eta_5s")
+MIMO_INPUTS = INPUTS_ALL
 #: Outputs of the all-loads plant: 4/rev cos/sin of Fx, Fy, Fz (eq. 10), Mx, My (N, N.m).
-MIMO_OUTPUTS = ("Fx_4c", "Fx_4s", "Fy_4c", "Fy_4s", "Fz_4c", "Fz_4s",
-                "Mx_4c", "Mx_4s", "My_4c", "My_4s")
+MIMO_OUTPUTS = OUTPUTS_ALL
 
 
 @dataclass

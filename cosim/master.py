@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.hhc import INPUTS_ALL, INPUTS_FZ, OUTPUTS_ALL, OUTPUTS_FZ
 from cosim.csvlog import CsvLog
 from cosim.fmi_host import FMICallException, Slave
 from fmu_rotor.trim import KNOT
@@ -33,12 +34,10 @@ from fmu_rotor.trim import KNOT
 #: per 4/rev period in the logged Fz(t)
 DEFAULT_SUBSTEPS = 4
 CONTROLLER_OUTPUTS = ("eta_4c", "eta_4s", "saturated", "engaged")
-#: measured harmonics and flap commands between the FMUs, per control problem (``loads``)
-MEASUREMENTS = {"fz": ("Fz_4c", "Fz_4s"),
-                "all": ("Fx_4c", "Fx_4s", "Fy_4c", "Fy_4s", "Fz_4c", "Fz_4s",
-                        "Mx_4c", "Mx_4s", "My_4c", "My_4s")}
-COMMANDS = {"fz": ("eta_4c", "eta_4s"),
-            "all": ("eta_3c", "eta_3s", "eta_4c", "eta_4s", "eta_5c", "eta_5s")}
+#: measured harmonics and flap commands between the FMUs, per control problem (``loads``);
+#: the channel orders of :mod:`controller.hhc`
+MEASUREMENTS = {"fz": OUTPUTS_FZ, "all": OUTPUTS_ALL}
+COMMANDS = {"fz": INPUTS_FZ, "all": INPUTS_ALL}
 
 
 @dataclass(frozen=True)

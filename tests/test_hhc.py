@@ -135,6 +135,10 @@ def test_orders_and_default_weights():
     assert hhc.OUTPUTS_ALL == ("Fx_4c", "Fx_4s", "Fy_4c", "Fy_4s", "Fz_4c", "Fz_4s", "Mx_4c",
                                "Mx_4s", "My_4c", "My_4s")
     assert hhc.INPUTS_ALL == ("eta_3c", "eta_3s", "eta_4c", "eta_4s", "eta_5c", "eta_5s")
+    # the HHC module is bundled into its FMU alone, so it holds its own copy of the radius
+    from fmu_rotor.params import RotorParams
+
+    assert hhc.ROTOR_RADIUS_M == RotorParams().R_m
     w = hhc.DEFAULT_LOAD_WEIGHTS
     assert w["Fx"] == w["Fy"] == w["Fz"] == 1.0
     assert w["Mx"] == w["My"] == pytest.approx(1.0 / 5.5 ** 2, rel=1e-15)
