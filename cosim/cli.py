@@ -13,6 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+from cosim.controllers import CONTROLLERS, LABELS, for_loads
+from cosim.controllers import tag as controller_tag
+
 BUILD = Path("build")
 
 
@@ -156,16 +159,16 @@ def ensure_pipeline(steps_per_rev: int | None = None, targets=None) -> tuple[Pat
     return paths["rotor_fmu"], pipe.path("hinf_fmu")
 
 
-def _controllers():
-    from cosim.controllers import CONTROLLERS
-
-    return CONTROLLERS
+CONTROLLER_ARTEFACTS = {k: c.artefact for k, c in CONTROLLERS.items()}
 
 
-CONTROLLER_ARTEFACTS = {k: c.artefact for k, c in _controllers().items()}
-CONTROLLER_LABELS = {k: c.label for k, c in _controllers().items()} | {
-    "hinf-all": "H-infinity, all hub loads (tuned weights)",
-    "hhc-all": "HHC, all hub loads (fixed T)", "hhc-rls-all": "HHC, all hub loads (RLS T)"}
+def _controller_for(args) -> tuple[str, dict, str]:
+    """(artefact, FMU start values, tag) of ``--controller`` on ``--loads``."""
+    try:
+        artefact, params = for_loads(args.controller, args.loads)
+    except ValueError as exc:
+        raise UsageError(f"--controller {args.controller} --loads {args.loads}: {exc}") from None
+    return artefact, params, controller_tag(args.controller, args.loads)
 
 
 def _run_substeps(steps_per_rev: int) -> int:
@@ -185,17 +188,11 @@ def cmd_run(args) -> int:
     _check_times(args)
     _check_positive_int(args.log_every, "--log-every")
     substeps = _run_substeps(args.steps_per_rev)
-    from cosim.controllers import for_loads
-
-    try:
-        artefact, ctrl_params = for_loads(args.controller, args.loads)
-    except ValueError as exc:
-        raise UsageError(f"--controller {args.controller} --loads {args.loads}: {exc}") from None
+    artefact, ctrl_params, tag = _controller_for(args)
     paths = _pipeline(args).ensure(["rotor_fmu", artefact])
     rotor = paths["rotor_fmu"]
     ctrl = paths[artefact]
-    tag = args.controller if args.loads == "fz" else f"{args.controller}-all"
-    label = CONTROLLER_LABELS[tag]
+    label = LABELS[tag]
     mode = ("open loop, controller disabled" if args.no_control
             else f"closed loop, {label} engaged at {args.engage:g} s")
     grid = ("" if args.steps_per_rev == DEFAULT_STEPS_PER_REV
@@ -554,19 +551,14 @@ def _check_campaign_args(args) -> None:
 
 def cmd_campaign(args) -> int:
     from cosim.campaign import CampaignInterrupted, campaign
-    from cosim.controllers import for_loads
 
     _check_campaign_args(args)
     _check_positive_int(args.workers, "--workers")
-    try:
-        artefact, ctrl_params = for_loads(args.controller, args.loads)
-    except ValueError as exc:
-        raise UsageError(f"--controller {args.controller} --loads {args.loads}: {exc}") from None
+    artefact, ctrl_params, tag = _controller_for(args)
     paths = _pipeline().ensure(["rotor_fmu", artefact])
     rotor, ctrl = paths["rotor_fmu"], paths[artefact]
     where = args.scheduler or f"a local Dask cluster ({args.workers} worker processes)"
-    tag = args.controller if args.loads == "fz" else f"{args.controller}-all"
-    print(f"campaign ({CONTROLLER_LABELS[tag]}): {', '.join(f'{v:g}' for v in args.speeds)} "
+    print(f"campaign ({LABELS[tag]}): {', '.join(f'{v:g}' for v in args.speeds)} "
           f"kt, {args.duration:g} s each, engagement at {args.engage:g} s, on {where}",
           flush=True)
     t0 = time.perf_counter()
@@ -642,11 +634,11 @@ def cmd_export_ssp(args) -> int:
 def _compare_all_loads(args) -> int:
     from controller.hhc import DEFAULT_LOAD_WEIGHTS
     from cosim import compare_loads as cl
+    from cosim.campaign import LOAD_KEYS
 
-    paths = _pipeline().ensure(["rotor_fmu", "plants", "hinf_tuned_fmu", "hinf_all_fmu",
-                                "hhc_fmu"])
-    fmus = {"hinf-tuned": paths["hinf_tuned_fmu"], "hinf-all": paths["hinf_all_fmu"],
-            "hhc": paths["hhc_fmu"]}
+    arts = sorted({for_loads(name, loads)[0] for _, loads, name in cl.CASES})
+    paths = _pipeline().ensure(["rotor_fmu", "plants", *arts])
+    fmus = {a: paths[a] for a in arts}
     print(f"compare Fz-only and all-loads control (H-infinity tuned, HHC) at "
           f"{', '.join(f'{v:g}' for v in args.speeds)} kt, {args.duration:g} s each")
     t0 = time.perf_counter()
@@ -658,12 +650,11 @@ def _compare_all_loads(args) -> int:
         front = cl.pareto(paths["rotor_fmu"], paths["hhc_fmu"], paths["plants"])
     wall = time.perf_counter() - t0
     table = cl.per_load_table(rows)
-    print(f"{'V [kt]':>6} {'ctrl':>4} {'loads':>5} " + " ".join(f"{k:>15}" for k in
-                                                               ("Fz", "Fz_hub", "Fx", "Fy",
-                                                                "Mx", "My")) + "    J red.")
+    print(f"{'V [kt]':>6} {'ctrl':>4} {'loads':>5} " + " ".join(f"{k:>15}" for k in LOAD_KEYS)
+          + "    J red.")
     for r in rows:
         cells = " ".join(f"{r['baseline'][k]:7.1f}>{r['closed_loop'][k]:7.1f}"
-                         for k in ("Fz", "Fz_hub", "Fx", "Fy", "Mx", "My"))
+                         for k in LOAD_KEYS)
         jr = r["J_reduction_percent"]
         print(f"{r['speed_kt']:6.0f} {r['controller']:>4} {r['loads']:>5} {cells} "
               f"{'n/a' if jr is None else f'{jr:7.1f} %'}")
@@ -895,7 +886,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engage", type=float, default=7.0, metavar="S",
                    help="controller engagement time (default %(default)s)")
     p.add_argument("--no-control", action="store_true", help="open loop (controller disabled)")
-    p.add_argument("--controller", choices=tuple(_controllers()), default="hinf",
+    p.add_argument("--controller", choices=tuple(CONTROLLERS), default="hinf",
                    help="hinf: H-infinity with the paper's weights (default); hinf-tuned: "
                    "H-infinity with the tuned weights; hhc: classical HHC, T fixed; hhc-rls: "
                    "HHC with T identified online")
@@ -977,7 +968,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default="paper", choices=sorted(MODEL_NAMES),
                    help="rotor model of the rotor FMU (default paper; logs in "
                    "build/runs/<model>/)")
-    p.add_argument("--controller", choices=tuple(_controllers()), default="hinf",
+    p.add_argument("--controller", choices=tuple(CONTROLLERS), default="hinf",
                    help="controller FMU (default hinf: the paper's H-infinity)")
     p.add_argument("--loads", choices=("fz", "all"), default="fz",
                    help="fz (default) or all hub loads (hinf, hhc, hhc-rls)")
@@ -1016,9 +1007,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "%(default)s)")
     p.add_argument("--speeds", type=float, nargs="+", default=[100.0], metavar="KT")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--controllers", nargs="+", default=list(_controllers()),
-                   choices=tuple(_controllers()), metavar="NAME",
-                   help="default: all of " + ", ".join(_controllers()))
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
+                   choices=tuple(CONTROLLERS), metavar="NAME",
+                   help="default: all of " + ", ".join(CONTROLLERS))
     p.add_argument("--grid", action="store_true",
                    help="instead of random draws, map stability over actuator gain (0.5..2) x "
                    "phase error (-180..165 deg) on the nominal rotor -> "
@@ -1046,9 +1037,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("verify", help="check controllers against the robust-design "
                        "requirements on the nonlinear rotor -> build/verify.json")
-    p.add_argument("--controllers", nargs="+", default=list(_controllers()),
-                   choices=tuple(_controllers()), metavar="NAME",
-                   help="default: all of " + ", ".join(_controllers()))
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
+                   choices=tuple(CONTROLLERS), metavar="NAME",
+                   help="default: all of " + ", ".join(CONTROLLERS))
     p.add_argument("--speeds", type=float, nargs="+", default=list(TRIM_SPEEDS_KT), metavar="KT")
     p.add_argument("--duration", type=float, default=40.0, metavar="S")
     p.add_argument("--engage", type=float, default=2.0, metavar="S")

@@ -43,17 +43,17 @@ def compare(rotor_fmu, fmus: dict, speeds, duration: float = 20.0, engage: float
             scheduler: str | None = None, progress=print) -> list[dict]:
     """Every case of :data:`CASES` at every speed (one Dask campaign per case).
 
-    ``fmus``: controller name -> FMU path (``hinf-tuned``, ``hinf`` = the all-loads
-    H-infinity FMU, ``hhc``).
+    ``fmus``: build artefact -> FMU path, for the artefacts of
+    :func:`cosim.controllers.for_loads` of the cases (``hinf_tuned_fmu``, ``hinf_all_fmu``,
+    ``hhc_fmu``).
     """
     from cosim.campaign import campaign
     from cosim.controllers import for_loads
 
     rows = []
     for key, loads, name in CASES:
-        _, params = for_loads(name, loads)
-        fmu = fmus[name if loads == "fz" or name != "hinf" else "hinf-all"]
-        res = campaign(rotor_fmu, fmu, speeds, duration, engage, scheduler=scheduler,
+        artefact, params = for_loads(name, loads)
+        res = campaign(rotor_fmu, fmus[artefact], speeds, duration, engage, scheduler=scheduler,
                        progress=None, options={"loads": loads, "controller_params": params})
         for r in res:
             rows.append(condition_row(r, key, loads))

@@ -58,6 +58,22 @@ def choice(name: str) -> ControllerChoice:
 ALL_LOADS = {"hinf": "hinf_all_fmu", "hhc": "hhc_fmu", "hhc-rls": "hhc_fmu"}
 
 
+#: labels of the all-loads variants, keyed by :func:`tag`
+ALL_LOADS_LABELS = {"hinf": "H-infinity, all hub loads (tuned weights)",
+                    "hhc": "HHC, all hub loads (fixed T)", "hhc-rls": "HHC, all hub loads (RLS T)"}
+
+
+def tag(name: str, loads: str = "fz") -> str:
+    """The name of controller ``name`` on the problem ``loads`` in file names and labels:
+    ``name``, or ``name-all`` for all hub loads."""
+    return name if loads == "fz" else f"{name}-all"
+
+
+#: human name per :func:`tag`
+LABELS = ({k: c.label for k, c in CONTROLLERS.items()}
+          | {tag(k, "all"): v for k, v in ALL_LOADS_LABELS.items()})
+
+
 def for_loads(name: str, loads: str = "fz") -> tuple[str, dict]:
     """(artefact, FMU start values) of controller ``name`` for the control problem ``loads``
     ("fz": Fz_4c, Fz_4s -> eta_4c, eta_4s; "all": the 10 load harmonics -> the 6 flap

@@ -201,8 +201,6 @@ def build_controller_fmu(dest_dir: Path, controller_path: Path,
     document (``controller.json``, ``controller_tuned.json``, ...)."""
     from cosim.cfmu import build_hinf_fmu
 
-    if model_identifier == "HinfController":
-        return build_hinf_fmu(dest_dir, controller_path)
     return build_hinf_fmu(dest_dir, controller_path, model_identifier=model_identifier)
 
 

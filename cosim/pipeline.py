@@ -574,28 +574,24 @@ class Pipeline:
                         "build_rotor_fmu(Path(sys.argv[1]), Path(sys.argv[2]))",
                         str(self.path("trim").resolve()))
 
-    def _make_hinf_fmu(self) -> None:
-        read_json(self.path("controller"))
-        self._build_fmu("hinf_fmu", "import sys; from pathlib import Path; "
+    def _make_controller_fmu(self, name: str, source: str) -> None:
+        """The C controller FMU ``name`` from the controller document ``source``; its model
+        identifier is the FMU's file name (HinfController, HinfControllerTuned, ...)."""
+        read_json(self.path(source))
+        self._build_fmu(name, "import sys; from pathlib import Path; "
                         "from cosim.fmu_build import build_controller_fmu; "
-                        "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]))",
-                        str(self.path("controller").resolve()))
+                        "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]), "
+                        "sys.argv[3])",
+                        str(self.path(source).resolve()), self.path(name).stem)
+
+    def _make_hinf_fmu(self) -> None:
+        self._make_controller_fmu("hinf_fmu", "controller")
 
     def _make_hinf_tuned_fmu(self) -> None:
-        read_json(self.path("controller_tuned"))
-        self._build_fmu("hinf_tuned_fmu", "import sys; from pathlib import Path; "
-                        "from cosim.fmu_build import build_controller_fmu; "
-                        "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]), "
-                        "'HinfControllerTuned')",
-                        str(self.path("controller_tuned").resolve()))
+        self._make_controller_fmu("hinf_tuned_fmu", "controller_tuned")
 
     def _make_hinf_all_fmu(self) -> None:
-        read_json(self.path("controller_all"))
-        self._build_fmu("hinf_all_fmu", "import sys; from pathlib import Path; "
-                        "from cosim.fmu_build import build_controller_fmu; "
-                        "build_controller_fmu(Path(sys.argv[1]), Path(sys.argv[2]), "
-                        "'HinfControllerAll')",
-                        str(self.path("controller_all").resolve()))
+        self._make_controller_fmu("hinf_all_fmu", "controller_all")
 
     def _make_controller_all(self, design_speed_kt=None) -> None:
         from cosim.design import run_all_loads

@@ -7,11 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.controllers import CONTROLLERS
+from cosim.controllers import LABELS
 
-CONTROLLER_LABELS = {k: c.label for k, c in CONTROLLERS.items()} | {
-    "hinf-all": "H-infinity, all hub loads", "hhc-all": "HHC, all hub loads",
-    "hhc-rls-all": "HHC (RLS), all hub loads"}
+CONTROLLER_LABELS = LABELS
 #: revolutions shown in the zoom panel of Fz(t)
 ZOOM_REVOLUTIONS = 3
 
