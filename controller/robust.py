@@ -857,7 +857,9 @@ class Reduction:
                 "table": self.table}
 
 
-def _closed_loop_gamma(P: control.StateSpace, K: control.StateSpace) -> tuple[float, bool]:
+def closed_loop_gamma(P: control.StateSpace, K: control.StateSpace) -> tuple[float, bool]:
+    """(||F_l(P, K)||_inf by linfnorm, closed loop stable) of the paper-sign ``K`` on the
+    generalized plant ``P`` (inf when unstable)."""
     cl = P.lft(-K)  # python-control's lft closes u = K_c y with K_c = -K (paper sign)
     p = cl.poles()
     stable = bool(p.size == 0 or np.all(p.real < 0))
@@ -902,7 +904,7 @@ def reduce_controller(K: control.StateSpace, plant_or_P, weights: Weights | None
     else:
         P = control.ss(plant_or_P)
     K = control.ss(K)
-    g_full, st = _closed_loop_gamma(P, K)
+    g_full, st = closed_loop_gamma(P, K)
     if not st:
         raise ValueError("the full controller does not stabilise P")
     hsv = np.asarray(control.hsvd(K), float)
@@ -911,7 +913,7 @@ def reduce_controller(K: control.StateSpace, plant_or_P, weights: Weights | None
     for r in range(1, K.nstates):
         Kr = balanced_truncation(K, r)
         k_stable = bool(np.all(Kr.poles().real < 0))
-        g, cl_stable = _closed_loop_gamma(P, Kr)
+        g, cl_stable = closed_loop_gamma(P, Kr)
         ok = k_stable and cl_stable and abs(g - g_full) <= tol * g_full
         table.append({"order": r, "gamma": g, "relative_change": (g - g_full) / g_full,
                       "controller_stable": k_stable, "closed_loop_stable": cl_stable,

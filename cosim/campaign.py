@@ -151,7 +151,7 @@ def summarise(run, rev_s: float) -> dict:
                          <= 1.05 * amp[before].mean() + 1e-6)
     out.update(load_figures(run, pre, post))
     # the flap command at the end: the sum of its harmonic amplitudes (its largest deflection)
-    cmds = getattr(run, "commands", None) or {"eta_4c": run.eta_4c, "eta_4s": run.eta_4s}
+    cmds = run.commands or {"eta_4c": run.eta_4c, "eta_4s": run.eta_4s}
     amp_end = sum(math.hypot(cmds[c][-1], cmds[c[:-1] + "s"][-1]) for c in cmds
                   if c.endswith("c"))
     out["final_flap_amplitude_deg"] = math.degrees(amp_end)

@@ -55,7 +55,7 @@ def nonlinear_reduction(doc: dict, reduction: dict, K, P, rotor_fmu, full_fmu, s
     start = reduction["order"]
     for r in range(start, K.nstates + 1):
         Kr = K if r == K.nstates else robust.balanced_truncation(K, r)
-        g, stable = robust._closed_loop_gamma(P, Kr)
+        g, stable = robust.closed_loop_gamma(P, Kr)
         with tempfile.TemporaryDirectory(prefix="obc-reduced-") as tmp:
             path = Path(tmp) / "controller_reduced.json"
             path.write_text(json.dumps(reduced_document(doc, Kr, g, K.nstates)))

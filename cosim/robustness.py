@@ -180,8 +180,8 @@ def judge(run, rev_s: float, noise_N: float = 0.0) -> dict:
     1 mN, plus the standard deviation ``noise_N`` of the measurement noise of the run: the
     floor), and its mean over the last quarter is higher too (by more than that floor); when
     anything is not finite; or when the flap limit still acts at the end (a diverging loop held
-    by the actuator limit).  A stable but slowly converging loop
-    passes; its slowness shows in ``t90_s`` and ``reduction_percent``.  Without a baseline
+    by the actuator limit).  A stable but slowly converging loop passes; its slowness shows in
+    ``t90_s`` and ``reduction_percent``.  Without a baseline
     (hover: 1e-11 N) nothing excites the loop and an unstable one would not grow out of the
     round-off within the run: ``judged`` is then false (unless the run visibly diverged).
 
@@ -200,14 +200,13 @@ def judge(run, rev_s: float, noise_N: float = 0.0) -> dict:
     base = out["baseline_Fz4_N"]
     after = t >= run.engage_time
     finite = bool(np.all(np.isfinite(amp)))
-    # the amplitude's variation (max - min) within the last quarter against the quarter
-    # before: a decaying transient, even one that overshoots and settles at a higher level,
-    # varies less and less; a growing mode varies more.  Floor: 1 % of the baseline (noise)
-    # and 1 mN where there is no baseline (hover, where an unexcited loop cannot show its
-    # stability in the amplitude: see ``judged``)
-    # and its mean level must rise as well: measurement noise makes the variation of a settled
-    # loop random from quarter to quarter, and its mean wander by up to about the noise's
-    # standard deviation (an HHC updated on noisy samples), so the floor includes it
+    # growth: the amplitude's variation (max - min) over the last quarter exceeds that of the
+    # quarter before (a decaying transient, even one that undershoots and settles higher,
+    # varies less and less), and its mean rises too (measurement noise makes the variation of
+    # a settled loop random from quarter to quarter; its mean wanders by up to about the
+    # noise's standard deviation, an HHC updated on noisy samples).  Floor: 1 % of the
+    # baseline, the noise's standard deviation, and 1 mN where there is no baseline (hover,
+    # where an unexcited loop cannot show its stability: see ``judged``)
     floor = 0.01 * base + noise_N + 1e-3
     growing = finite and q3.any() and q4.any() and bool(
         np.ptp(amp[q4]) > 1.05 * np.ptp(amp[q3]) + floor
@@ -355,9 +354,9 @@ def table(rows: list[dict]) -> list[dict]:
     """Per controller and speed: samples, stability rate, reduction median / 10th percentile
     (stable runs), worst flap peak, median t90, and the nominal sample's figures."""
     out = []
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))  # in the order they ran
     keys = sorted({(r["controller"], r["speed_kt"]) for r in rows},
-                  key=lambda k: (k[1], list(dict.fromkeys(r["controller"] for r in rows))
-                                 .index(k[0])))
+                  key=lambda k: (k[1], ctrls.index(k[0])))
     for c, v in keys:
         rs = [r for r in rows if r["controller"] == c and r["speed_kt"] == v]
         st = [r for r in rs if r["stable"]]
@@ -415,9 +414,9 @@ NOISE_LOSS_POINTS = 1.0
 def requirement_samples() -> list[dict]:
     """The samples of :data:`REQUIREMENT_CASES` (``check`` names the case)."""
     out = []
+    nominal = draw_samples(1)[0]
     for i, (name, change) in enumerate(REQUIREMENT_CASES):
-        s = dict(draw_samples(1)[0])
-        s["rotor_scale"] = dict(s["rotor_scale"])
+        s = dict(nominal, rotor_scale=dict(nominal["rotor_scale"]))
         s["index"], s["seed"], s["check"] = i, [0, i], name
         for k, v in change.items():
             if k in PARAMETER_FIELDS:
@@ -438,8 +437,7 @@ def verify(rows: list[dict], flap_limit_deg: float = 2.0) -> list[dict]:
         ``controller``, ``speed_kt``, the measured figures (``nominal_reduction_percent``,
         ``t90_s``, ``phase_cases_stable``, ``detuned_min_reduction_percent``,
         ``noise_loss_points``, ``peak_over_baseline``, ``max_eta_deg`` of the stable runs)
-        and ``checks``
-        (requirement -> bool; None where the speed has no baseline to reduce).
+        and ``checks`` (requirement -> bool; None where the speed has no baseline to reduce).
     """
     names = [n for n, _ in REQUIREMENT_CASES]
     out = []
