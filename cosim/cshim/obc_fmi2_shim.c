@@ -968,6 +968,33 @@ static void unlink_state(Instance *in, ShimState *s)
         *pp = s->next;
 }
 
+/* The slave's state ``fresh`` held by ``old`` (its previous one freed) or by a new state
+ * registered with the instance; NULL (``fresh`` freed, error logged) when out of memory.  The
+ * caller sets the shim's own fields (mode, times). */
+static ShimState *hold_state(Instance *in, ShimState *old, fmi2FMUstate fresh, const char *who)
+{
+    ShimState *st = old;
+    if (!st) {
+        st = (ShimState *)calloc(1, sizeof(ShimState));
+        if (!st) {
+            inner.FreeFMUstate(in->inner, &fresh);
+            ERR(in, "%s: out of memory", who);
+            return NULL;
+        }
+        st->magic = STATE_MAGIC;
+        st->owner = in;
+        st->next = in->states;
+        in->states = st;
+    } else if (st->inner) {
+        inner.FreeFMUstate(in->inner, &st->inner);
+    }
+    free(st->blob);
+    st->blob = NULL;
+    st->blob_len = 0;
+    st->inner = fresh;
+    return st;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     ENTER("fmi2GetFMUstate", A_FREE);
@@ -990,25 +1017,9 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
             inner.FreeFMUstate(in->inner, &fresh);
         return s > fmi2Warning ? s : fmi2Error;
     }
-    ShimState *st = old;
-    if (!st) {
-        st = (ShimState *)calloc(1, sizeof(ShimState));
-        if (!st) {
-            inner.FreeFMUstate(in->inner, &fresh);
-            ERR(in, "fmi2GetFMUstate: out of memory");
-            return fmi2Error;
-        }
-        st->magic = STATE_MAGIC;
-        st->owner = in;
-        st->next = in->states;
-        in->states = st;
-    } else if (st->inner) {
-        inner.FreeFMUstate(in->inner, &st->inner);
-    }
-    free(st->blob);
-    st->blob = NULL;
-    st->blob_len = 0;
-    st->inner = fresh;
+    ShimState *st = hold_state(in, old, fresh, "fmi2GetFMUstate");
+    if (!st)
+        return fmi2Error;
     st->mode = in->mode;
     st->t_now = in->t_now;
     st->start_time = in->start_time;
@@ -1212,25 +1223,9 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
             inner.FreeFMUstate(in->inner, &fresh);
         return s > fmi2Warning ? s : fmi2Error;
     }
-    ShimState *st = old;
-    if (!st) {
-        st = (ShimState *)calloc(1, sizeof(ShimState));
-        if (!st) {
-            inner.FreeFMUstate(in->inner, &fresh);
-            ERR(in, "fmi2DeSerializeFMUstate: out of memory");
-            return fmi2Error;
-        }
-        st->magic = STATE_MAGIC;
-        st->owner = in;
-        st->next = in->states;
-        in->states = st;
-    } else if (st->inner) {
-        inner.FreeFMUstate(in->inner, &st->inner);
-    }
-    free(st->blob);
-    st->blob = NULL;
-    st->blob_len = 0;
-    st->inner = fresh;
+    ShimState *st = hold_state(in, old, fresh, "fmi2DeSerializeFMUstate");
+    if (!st)
+        return fmi2Error;
     st->mode = (int)get_u32(b + 16);
     st->t_now = get_f64(b + 24);
     st->start_time = get_f64(b + 32);
