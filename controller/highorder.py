@@ -102,7 +102,8 @@ def fit_tf(u: np.ndarray, y: np.ndarray, Ts: float, *, n_poles: int = 8, window:
     -------
     TFFit
         ``num``/``den``: G(s) times :func:`window_tf` (``T = window Ts``); ``fit_percent`` and
-        ``y_hat`` of the fitted sampled model; ``form`` the poles of G and the window [s].
+        ``y_hat`` of the fitted sampled model; ``form`` the poles of G and the window [s], and
+        with a window G's own ``g_num``/``g_den`` and the ``sample_time_s`` of the fit.
     """
     u = np.asarray(u, float)
     y = np.asarray(y, float)
@@ -129,6 +130,8 @@ def fit_tf(u: np.ndarray, y: np.ndarray, Ts: float, *, n_poles: int = 8, window:
     num = b[::-1]
     form = {"poles": n_poles, "window_samples": int(window) if window > 1 else 0}
     if window > 1:  # the stored rational model: G(s) W(s), its own fit said beside
+        # G itself, for the exact sampled form (controller.frequency.element_response)
+        form.update(g_num=num.tolist(), g_den=den.tolist(), sample_time_s=Ts)
         wn, wd = window_tf(window * Ts)
         num, den = np.polymul(num, wn), np.polymul(den, wd)
         form.update(window_s=window * Ts, window_pade_order=WINDOW_PADE_ORDER,

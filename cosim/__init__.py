@@ -23,7 +23,8 @@ Runs
 
 Build and design
     trim(speeds_kt), analyze(...), build_fmus(...), identify(speeds_kt), design(speed_kt,
-    preset), margins(controller)
+    preset), margins(controller), validate_plants(speeds_kt, model): the identified plants
+    against sine experiments
 
 Sweeps (Dask)
     campaign(speeds_kt, ...), compare(speeds_kt, ...), robustness(...), verify(speeds_kt, ...)
@@ -42,7 +43,7 @@ _FACE = {
     "margins": "cosim.api", "campaign": "cosim.api", "compare": "cosim.api",
     "robustness": "cosim.api", "verify": "cosim.api", "export_ssp": "cosim.api",
     "export_controller_fmu": "cosim.api", "t_matrix": "cosim.api",
-    "communication_step_s": "cosim.api",
+    "communication_step_s": "cosim.api", "validate_plants": "cosim.api",
     "Actuator": "cosim.sim.master", "CoSimError": "cosim.sim.master",
     "IntegralController": "cosim.sim.pycontrol", "StateSpaceController": "cosim.sim.pycontrol",
     "RunResult": "cosim.studies.metrics", "UsageError": "cosim.errors",

@@ -19,6 +19,7 @@ from cosim.api.build import (
     pipeline,
     t_matrix,
     trim,
+    validate_plants,
 )
 from cosim.api.runs import (
     communication_step_s,
@@ -33,4 +34,4 @@ __all__ = ["analyze", "build_controller_fmu", "build_fmus", "build_fmus_into", "
            "communication_step_s", "compare", "controller_artefact",
            "controller_model_identifier", "design", "export_controller_fmu", "export_ssp",
            "identify", "margins", "pipeline", "robustness", "rotor_artefact", "run",
-           "t_matrix", "trim", "verify"]
+           "t_matrix", "trim", "validate_plants", "verify"]

@@ -294,6 +294,56 @@ def identify(speeds_kt, fmu: Path | None = None, out: Path | None = None, model:
     return dict(doc, path=str(path))
 
 
+
+def validate_plants(speeds_kt=(20.0, 60.0), model: str = "vibration",
+                    metric: str | None = None, omegas_rad_s=None, out: Path | None = None,
+                    build: Path = BUILD, figures: Path | None = None, progress=None) -> dict:
+    """Check the identified 2x2 plants' frequency response against sine experiments.
+
+    At each speed: the 1 deg step experiments fitted with 4 poles (the pipeline's form) and
+    with 8 poles behind the one-revolution window, and one sine experiment per input and
+    frequency (:func:`cosim.sim.experiments.run_sines`, 0.2 deg); each element's error in the
+    loop's band (0-12 rad/s) and above it (20-50 rad/s) (:mod:`cosim.studies.validation`).
+    About 45 s per speed on the vibration model.
+
+    Parameters
+    ----------
+    speeds_kt : sequence of float
+    model, metric : str
+        Rotor model and vertical-force metric (:mod:`cosim.sim.metric`; default the model's).
+    omegas_rad_s : sequence of float, optional
+        Frequencies of the harmonic amplitudes [rad/s] (default
+        :data:`cosim.sim.experiments.SINE_OMEGAS_RAD_S`, 0.5-50 rad/s).
+    out : Path, optional
+        Default ``build/plant_validation_<model>.json``.
+
+    Returns
+    -------
+    dict
+        The document (:func:`cosim.studies.validation.run`) and its ``path``.
+    """
+    from cosim.sim.experiments import SINE_OMEGAS_RAD_S
+    from cosim.sim.metric import resolve_metric
+    from cosim.studies import validation
+
+    try:
+        metric = resolve_metric(metric, model)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    speeds = [float(v) for v in ([speeds_kt] if isinstance(speeds_kt, (int, float))
+                                 else speeds_kt)]
+    if not speeds or not all(0.0 <= v <= 150.0 for v in speeds):
+        raise UsageError(f"speeds_kt: airspeeds in 0-150 kt, got {speeds_kt!r}")
+    pipe = pipeline(build, progress, figures, model=model, metric=metric)
+    pipe.ensure(["rotor_fmu"])
+    out = Path(out) if out is not None else Path(build) / f"plant_validation_{model}.json"
+    try:
+        return validation.run(Path(build) / "EC145Rotor.fmu", speeds, out, model=model,
+                              metric=metric, omegas_rad_s=omegas_rad_s or SINE_OMEGAS_RAD_S,
+                              figures=pipe.figures, progress=progress or silent)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
 def design(speed_kt: float = 60.0, preset: str = "paper", plants: Path | None = None,
            trim_table: Path | None = None, out: Path | None = None, build: Path = BUILD,
            figures: Path | None = None, progress=None, model: str = "paper",

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from controller.frequency import FrequencyRecord, sine_response
 from controller.plants import INPUTS, MIMO_INPUTS, MIMO_OUTPUTS, OUTPUTS, StepRecord
 from cosim.fmi.host import Slave
 from cosim.sim.metric import resolve_metric, rotor_names
@@ -78,3 +79,66 @@ def run_steps(fmu_path, speed_kt: float, *, amplitude_rad: float = math.radians(
 def run_steps_mimo(fmu_path, speed_kt: float, **kw) -> StepRecord:
     """:func:`run_steps` with the all-loads channels (6 flap harmonics, 10 load harmonics)."""
     return run_steps(fmu_path, speed_kt, inputs=MIMO_INPUTS, outputs=MIMO_OUTPUTS, **kw)
+
+
+#: the frequencies of :func:`run_sines` by default [rad/s]: below, around and above the tuned
+#: loop's crossover, up to the one-revolution window's first notch (1/rev, 40 rad/s)
+SINE_OMEGAS_RAD_S = (0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 16.0, 20.0, 24.0, 28.0, 31.0, 33.0,
+                     35.0, 37.0, 39.0, 42.0, 45.0, 50.0)
+
+
+def run_sines(fmu_path, speed_kt: float, omegas_rad_s=SINE_OMEGAS_RAD_S, *,
+              amplitude_rad: float = math.radians(0.2), periods: int = 6,
+              settle_s: float = 6.0, substeps: int = 4, model: str = "paper",
+              inputs=INPUTS, outputs=OUTPUTS, metric: str | None = None,
+              progress=None) -> FrequencyRecord:
+    """Sine experiments at ``speed_kt``: each input in turn, one frequency at a time.
+
+    From the trimmed state (restored for every run), ``u_k = amplitude sin(omega t_k)`` is held
+    over each communication step of ``substeps`` integration steps; after ``settle_s`` (and at
+    least 8 periods) the next ``periods`` periods (at least 4 s) give the phasor of every
+    output (:func:`controller.frequency.sine_response`).  ``metric`` as :func:`run_steps`.
+    ``progress(done, total)`` is called after each run.
+
+    Returns
+    -------
+    FrequencyRecord
+        ``H`` in N/rad (N.m/rad for moments), the response of the sampled rotor.
+    """
+    metric = resolve_metric(metric, model)
+    inputs, logical = list(inputs), list(outputs)
+    outputs = list(rotor_names(logical, metric))
+    omegas = np.asarray(omegas_rad_s, float)
+    if omegas.ndim != 1 or omegas.size == 0 or np.any(omegas <= 0):
+        raise ValueError("omegas_rad_s: one or more frequencies > 0 [rad/s]")
+    H = np.empty((omegas.size, len(logical), len(inputs)), complex)
+    total, done = omegas.size * len(inputs), 0
+    with Slave(fmu_path, f"sines_{speed_kt:g}kt") as s:
+        check_variables(s, inputs, outputs)
+        s.initialize(airspeed=speed_kt * KNOT, **({} if model == "paper" else {"model": model}))
+        Ts = substeps * s.get("integrator_step")
+        if np.any(omegas * Ts >= math.pi):
+            raise ValueError(f"omegas_rad_s: must be below the Nyquist frequency "
+                             f"{math.pi / Ts:.4g} rad/s of the communication step")
+        state = s.fmu.getFMUstate()
+        zero = dict.fromkeys(inputs, 0.0)
+        for j, name in enumerate(inputs):
+            for k_w, w in enumerate(omegas):
+                settle = int(round(max(settle_s, 8 * 2 * math.pi / w) / Ts))
+                K = settle + int(round(max(4.0, periods * 2 * math.pi / w) / Ts))
+                u = amplitude_rad * np.sin(w * Ts * np.arange(K))
+                s.fmu.setFMUstate(state)
+                s.set(**zero)
+                y = np.empty((K, len(outputs)))
+                y[0] = s.get_reals(outputs)
+                for k in range(K - 1):
+                    s.set(**{name: u[k]})
+                    s.step(k * Ts, Ts)
+                    y[k + 1] = s.get_reals(outputs)
+                H[k_w, :, j] = sine_response(u, y, w, Ts, settle)
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+        s.fmu.freeFMUstate(state)
+    return FrequencyRecord(speed_kt, omegas, H, Ts, amplitude_rad, tuple(inputs),
+                           tuple(logical), metric)

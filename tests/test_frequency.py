@@ -1,0 +1,149 @@
+"""Frequency-response validation: the sine phasor, the models' sampled responses, the
+errors, and the rotor FMU's sine experiments against its identified plant."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import cont2discrete, lfilter
+
+from controller.frequency import (
+    FrequencyRecord,
+    element_response,
+    frequency_errors,
+    model_response,
+    moving_average_response,
+    plant_error,
+    sine_response,
+)
+from controller.identification import MimoModel, TFFit
+
+TS = 2 * math.pi / 40.15 / 16  # the rotor's communication step, 1/16 rev
+
+
+def _ztf(b, a, omega):
+    z = np.exp(1j * omega * TS)
+    return np.polyval(b[::-1], 1 / z) / np.polyval(a[::-1], 1 / z)
+
+
+def test_sine_response_is_the_sampled_system_response():
+    """y = B(z)/A(z) u, a sine held over each step: the phasor is B/A at exp(j w Ts).  The
+    transient (poles at |z| <= 0.9) has decayed below 1e-12 after the 600 samples dropped;
+    the tolerance is that and round-off."""
+    b, a = np.array([0.0, 0.3, -0.1]), np.array([1.0, -1.2, 0.5])
+    for w in (0.7, 5.0, 31.0, 150.0):
+        k = np.arange(3000)
+        u = 0.01 * np.sin(w * TS * k)
+        y = lfilter(b, a, u)
+        H = sine_response(u, np.column_stack([y, -2 * y]), w, TS, settle=600)
+        assert H[0] == pytest.approx(_ztf(b, a, w), rel=1e-9)
+        assert H[1] == pytest.approx(-2 * _ztf(b, a, w), rel=1e-9)
+
+
+def test_sine_response_refuses_frequencies_above_nyquist():
+    u = np.zeros(100)
+    with pytest.raises(ValueError, match="pi/Ts"):
+        sine_response(u, u, math.pi / TS, TS, 10)
+
+
+def _windowed_fit(num, den, window=16):
+    form = {"poles": len(den) - 1, "window_samples": window, "g_num": list(num),
+            "g_den": list(den), "sample_time_s": TS}
+    return TFFit(num=np.array(num), den=np.array(den), fit_percent=100.0,
+                 y_hat=np.zeros(1), form=form)
+
+
+def test_element_response_of_a_windowed_fit_is_zoh_then_moving_average():
+    """The exact sampled form of G(s) behind the 16-sample average, against a simulation of
+    that form driven by a sine (the estimator above, exact to 1e-9)."""
+    num, den = [30.0, 400.0], [1.0, 4.0, 500.0]
+    fit = _windowed_fit(num, den)
+    nd, dd, _ = cont2discrete((num, den), TS, "zoh")
+    for w in (2.0, 20.0, 40.15 * 1.5):
+        u = np.sin(w * TS * np.arange(4000))
+        y = lfilter(np.ones(16) / 16, [1.0], lfilter(nd.ravel(), dd, u))
+        assert element_response(fit, [w], TS)[0] == pytest.approx(
+            sine_response(u, y, w, TS, 2000), rel=1e-9)
+    # the window's notch at 1/rev: the moving average of exactly one period
+    assert abs(moving_average_response([2 * math.pi / (16 * TS)], TS, 16)[0]) < 1e-14
+
+
+def _model(scale=1.0):
+    els = [[TFFit(np.array([0, 0, 0, scale * k * 1e3]), np.array([1.0, 3.0, 30.0, 20.0]), 99.0,
+                  np.zeros(1)) for k in (1.0, 0.1)] for _ in range(2)]
+    return MimoModel(60.0, els)
+
+
+def test_errors_zero_for_the_model_itself_and_the_size_of_a_gain_error():
+    w = np.array([0.5, 2.0, 8.0, 30.0])
+    rec = FrequencyRecord(60.0, w, model_response(_model(), w, TS), TS, 0.0035,
+                          ("eta_4c", "eta_4s"), ("Fz_4c", "Fz_4s"))
+    assert max(e.error_percent for e in frequency_errors(_model(), rec)) < 1e-10
+    assert plant_error(_model(), rec)[0] < 1e-10
+    # twice the gain: every element's gain ratio is 2, and the plant's error is its size
+    errs = frequency_errors(_model(2.0), rec)
+    assert all(e.gain_ratio_range == pytest.approx((2.0, 2.0)) for e in errs)
+    assert plant_error(_model(2.0), rec)[0] == pytest.approx(100.0)
+    assert max(e.error_percent for e in errs) < 100.0  # each element is less than the plant
+    with pytest.raises(ValueError, match="no measured frequency"):
+        frequency_errors(_model(), rec, (100.0, 200.0))
+
+
+def test_windowed_high_order_fit_keeps_g_for_its_sampled_form():
+    from controller.highorder import fit_tf
+
+    num, den = [30.0, 400.0], [1.0, 4.0, 500.0]
+    nd, dd, _ = cont2discrete((num, den), TS, "zoh")
+    u = np.where(np.arange(400) >= 20, 1.0, 0.0)
+    y = lfilter(np.ones(16) / 16, [1.0], lfilter(nd.ravel(), dd, u))
+    fit = fit_tf(u, y, TS, n_poles=2, window=16)
+    assert fit.fit_percent > 99.99  # noise-free data of the model's own form
+    w = np.array([1.0, 10.0, 30.0])
+    want = _ztf(nd.ravel(), dd, w) * moving_average_response(w, TS, 16)
+    assert element_response(fit, w, TS) == pytest.approx(want, rel=1e-4)
+
+
+def test_paper_rotor_sines_agree_with_its_identified_plant(rotor_fmu, rotor_models):
+    """The paper model at 60 kt, 1-20 rad/s: its 4-pole step fits (98-99 %) are within 5 % of
+    the plant's largest gain of the rotor's sine responses.  Not closer: the step switches
+    the flap on at one azimuth, which biases the small diagonal elements (8 % of the
+    couplings) by up to 30 % of themselves, 2.4 % of the plant; the sines do not."""
+    from cosim.sim.experiments import run_sines
+
+    m = next(m for m in rotor_models if m.speed_kt == 60.0)
+    fr = run_sines(rotor_fmu, 60.0, (1.0, 3.0, 8.0, 20.0))
+    assert fr.H.shape == (4, 2, 2) and fr.metric == "eq10"
+    assert max(e.error_percent for e in frequency_errors(m, fr)) < 5.0
+    assert plant_error(m, fr)[0] < 5.0
+    # the couplings (the plant's large elements) agree to 2 % of themselves (1.5 % at 20 rad/s)
+    for e in frequency_errors(m, fr):
+        if e.output[-1] != e.input[-1]:
+            assert 0.98 < e.gain_ratio_range[0] and e.gain_ratio_range[1] < 1.02
+
+
+def test_validation_study_document_table_and_figure(rotor_fmu, tmp_path):
+    """cosim.studies.validation on the paper model at one speed and three frequencies: the
+    document's numbers are those of the library functions, the table has a line per form and
+    the figure is written."""
+    import json
+
+    from cosim.studies import validation
+
+    lines_seen = []
+    doc = validation.run(rotor_fmu, [60.0], tmp_path / "v.json", model="paper",
+                         omegas_rad_s=(1.0, 8.0, 30.0), figures=tmp_path,
+                         progress=lines_seen.append)
+    saved = json.loads((tmp_path / "v.json").read_text())
+    assert saved["speeds"] == doc["speeds"] and saved["metric"] == "eq10"
+    forms = doc["speeds"][0]["forms"]
+    assert set(forms) == set(validation.FORMS)
+    for f in forms.values():
+        assert len(f["fit_percent"]) == 4 and min(f["fit_percent"]) > 90.0
+        assert f["plant_loop_band"][0] < 5.0  # as the test above, in 0-12 rad/s
+        assert f["plant_loop_band"][0] >= max(e["error_percent"] for e in f["loop_band"]) / 2
+    table = validation.lines(doc)
+    assert len(table) == 2 + len(forms) and all("60" in row for row in table[2:])
+    assert (tmp_path / "plant_frequency_paper_60kt.png").stat().st_size > 10_000
+    assert len(lines_seen) == 1 and "60 kt" in lines_seen[0]
