@@ -7,8 +7,8 @@ here against sine experiments on the rotor: one harmonic input at a time,
 ``u_k = a sin(omega t_k)`` held over each communication step, the steady output's phasor
 taken by least squares (:func:`sine_response`), and compared with the model's *sampled*
 response at ``z = exp(j omega Ts)`` (:func:`element_response`: the exact zero-order-hold
-response of the element, and for the higher-order fits the one-revolution moving average of
-the harmonic analysis as the samples see it).
+response of the element, and for the higher-order fits the harmonic analysis' one-revolution
+window on top, as the samples see it).
 
 Plain numpy/scipy/python-control: no FMI imports.
 """
@@ -87,12 +87,6 @@ def sine_response(u: np.ndarray, y: np.ndarray, omega: float, Ts: float,
     return (cy[0] + 1j * cy[1]) / (cu[0] + 1j * cu[1])
 
 
-def moving_average_response(omega, Ts: float, window: int) -> np.ndarray:
-    """Response of the ``window``-sample moving average at ``z = exp(j omega Ts)``."""
-    z = np.exp(1j * np.asarray(omega, float) * Ts)
-    return sum(z ** -k for k in range(window)) / window
-
-
 def zoh_response(num, den, omega, Ts: float) -> np.ndarray:
     """Response of the exact zero-order-hold discretisation of ``num/den`` (in s)."""
     import control
@@ -107,13 +101,17 @@ def element_response(fit: TFFit, omega, Ts: float) -> np.ndarray:
 
     A higher-order fit with the harmonic analysis' window
     (:func:`controller.highorder.fit_tf`: ``form`` has ``g_num``/``g_den``) is its exact
-    sampled form: ZOH of G(s), then the ``window``-sample moving average.  Any other element
-    (the 4-pole fits, which absorb the window in their poles) is the ZOH of ``num/den``.
+    sampled form: the one-period average of G's response to the held input, i.e. the ZOH
+    response of G(s)/s differenced over the ``window`` samples of one period,
+    ``(1 - z^-window) / (window Ts)``.  Any other element (the 4-pole fits, which absorb the
+    window in their poles) is the ZOH response of ``num/den``.
     """
     form = fit.form or {}
     if "g_num" in form:
-        return (zoh_response(form["g_num"], form["g_den"], omega, Ts)
-                * moving_average_response(omega, Ts, int(form["window_samples"])))
+        n = int(form["window_samples"])
+        z = np.exp(1j * np.asarray(omega, float) * Ts)
+        integral = zoh_response(form["g_num"], np.polymul(form["g_den"], [1.0, 0.0]), omega, Ts)
+        return integral * (1.0 - z ** -n) / (n * Ts)
     return zoh_response(fit.num, fit.den, omega, Ts)
 
 

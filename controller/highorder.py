@@ -1,22 +1,23 @@
 """Higher-order element fits with the harmonic analysis' one-revolution window.
 
-The rotor FMU measures its 4/rev harmonics by a Fourier analysis over the last revolution: a
-moving average over one period.  The paper model's responses are fitted well by 4 poles that
-absorb that window (:func:`controller.identification.fit_tf4`).  The vibration model's are not
-(its inflow is updated in discrete steps and its elastic blade adds lightly damped modes): at
-60 kt the off-diagonal couplings of its hub-Fz plant fit at 81-83 % with 4 poles.  Here an
-element is identified as
+The rotor FMU measures its 4/rev harmonics by a Fourier analysis over the last revolution,
+sampled at every integration step: in the harmonics' own time, a moving average over one
+period T, W(s) = (1 - exp(-sT)) / (sT).  The paper model's responses are fitted well by 4
+poles that absorb that window (:func:`controller.identification.fit_tf4`).  The vibration
+model's are not (its elastic blade and finite-state inflow add lightly damped modes): at 60 kt
+the couplings of its hub-Fz plant fit at 82-95 % with 4 poles.  Here an element is identified
+as
 
-    y = M G(s) u,   G(s) = b(s) / prod_k (s^2 + 2 z_k w_k s + w_k^2),
+    y = W G(s) u,   G(s) = b(s) / prod_k (s^2 + 2 z_k w_k s + w_k^2),
 
-G the rotor's continuous dynamics (exact ZOH response) and M the moving average of
-``window`` samples (one revolution, as the FMU's analysis), by the same variable projection,
-the order of G raised one pole pair at a time from the previous optimum (each stage at least
-as good as the one before): ``fit_percent``.  For the design the element is stored as one
-rational transfer function, G(s) W(s) with W a Pade approximation of the continuous window
-(1 - exp(-sT)) / (sT) (:func:`window_tf`), whose own fit to the data is
-``form["rational_fit_percent"]``: the approximation misses the window's exact notches at the
-multiples of 1/rev, where the rotor's discrete inflow updates put their wiggles.
+G the rotor's continuous dynamics and W the continuous window, both exact at the samples of
+the zero-order-held input (:func:`continuous_window`: the window's average of each basis
+response from its running integral), by the same variable projection, the order of G raised
+one pole pair at a time from the previous optimum (each stage at least as good as the one
+before): ``fit_percent``.  For the design the element is also stored as one rational transfer
+function, G(s) W(s) with W's delay by its (12, 12) Pade approximation (:func:`window_tf`,
+within 1e-4 of the window up to 100 rad/s), whose own fit to the data is
+``form["rational_fit_percent"]``; G itself is kept in ``form`` (``g_num``, ``g_den``).
 
 Plain numpy/scipy: no FMI imports.
 """
@@ -26,12 +27,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .identification import TFFit, default_starts, multistart, nrmse_fit, simulate_tf, zoh_basis
 
-#: order of the Pade approximation of the window's delay in the stored transfer function
-WINDOW_PADE_ORDER = 4
+#: order of the Pade approximation of the window's delay in the stored transfer function (12:
+#: within 1e-4 of the window up to 100 rad/s, 2.5e-2 at 150; 4 was 0.16 at 80 rad/s)
+WINDOW_PADE_ORDER = 12
 
 
 def _den(theta) -> np.ndarray:
@@ -42,13 +43,37 @@ def _den(theta) -> np.ndarray:
     return den
 
 
+def continuous_window(X: np.ndarray, den: np.ndarray, u: np.ndarray, Ts: float,
+                      window: int) -> np.ndarray:
+    """The one-period moving average ``(1/T) int_{t-T}^t`` of each basis response, exactly.
+
+    ``X`` (K, n) holds the responses c_i of s^i / den(s) (i = 0..n-1, ``den`` monic of degree n)
+    to the ZOH input ``u`` at the samples (:func:`controller.identification.zoh_basis`);
+    ``T = window Ts``.  The running integral of c_i is c_(i-1) for i >= 1, and of c_0, from
+    den(s) c_0 = u integrated once, ``(int u - c_(n-1) - sum_(j=1)^(n-1) a_j c_(j-1)) / a_0``
+    (``int u`` exact for the held input); the average is the integral's difference over
+    ``window`` samples, zero before the start.
+    """
+    n = X.shape[1]
+    a = np.asarray(den, float)[::-1]
+    if a[0] == 0.0:
+        raise ValueError("den: a pole at s = 0 has no finite window integral here")
+    U = Ts * np.concatenate([[0.0], np.cumsum(u)[:-1]])
+    integral = np.empty_like(X)
+    integral[:, 1:] = X[:, :-1]
+    integral[:, 0] = (U - X[:, n - 1] - X[:, :n - 1] @ a[1:n]) / a[0]
+    before = np.zeros_like(integral)
+    before[window:] = integral[:-window]
+    return (integral - before) / (window * Ts)
+
+
 def _states(theta, u, Ts, window):
     """The basis of b(s) / den(s) for the poles ``theta`` (exact ZOH response), through the
-    ``window``-sample moving average of the harmonic analysis when ``window`` > 1."""
+    harmonic analysis' one-period window (``window`` samples) when ``window`` > 1."""
     den = _den(theta)
     X = zoh_basis(den, u, Ts)
     if window > 1:
-        X = lfilter(np.ones(window) / window, [1.0], X, axis=0)
+        X = continuous_window(X, den, u, Ts, window)
     return den, X
 
 
@@ -80,8 +105,8 @@ def window_tf(T: float, order: int = WINDOW_PADE_ORDER) -> tuple[np.ndarray, np.
 
 def fit_tf(u: np.ndarray, y: np.ndarray, Ts: float, *, n_poles: int = 8, window: int = 16,
            w_bounds=None, z_bounds=(0.02, 3.0)) -> TFFit:
-    """Fit ``n_poles`` poles (even), ``n_poles - 1`` zeros and the ``window``-sample moving
-    average to one step response.
+    """Fit ``n_poles`` poles (even), ``n_poles - 1`` zeros and the one-period window of
+    ``window`` samples to one step response.
 
     Parameters
     ----------
@@ -92,7 +117,7 @@ def fit_tf(u: np.ndarray, y: np.ndarray, Ts: float, *, n_poles: int = 8, window:
     n_poles : int
         Even, >= 2.
     window : int
-        Samples of the measurement's moving average (one revolution; 1 or 0: none).
+        Samples in the measurement's one-period window (one revolution; 1 or 0: none).
     w_bounds : (float, float), optional
         Natural-frequency bounds [rad/s]; default ``[2 pi / (K Ts), pi / (2 Ts)]``.
     z_bounds : (float, float)
@@ -131,7 +156,8 @@ def fit_tf(u: np.ndarray, y: np.ndarray, Ts: float, *, n_poles: int = 8, window:
     form = {"poles": n_poles, "window_samples": int(window) if window > 1 else 0}
     if window > 1:  # the stored rational model: G(s) W(s), its own fit said beside
         # G itself, for the exact sampled form (controller.frequency.element_response)
-        form.update(g_num=num.tolist(), g_den=den.tolist(), sample_time_s=Ts)
+        form.update(g_num=num.tolist(), g_den=den.tolist(), sample_time_s=Ts,
+                    window_kind="continuous")
         wn, wd = window_tf(window * Ts)
         num, den = np.polymul(num, wn), np.polymul(den, wd)
         form.update(window_s=window * Ts, window_pade_order=WINDOW_PADE_ORDER,

@@ -67,7 +67,25 @@ PRESETS = {"paper": Weights(),
 
 
 def plant(model: MimoModel) -> control.StateSpace:
-    """State-space realisation of an identified 2x2 model (N/rad), minimal."""
+    """State-space realisation of an identified 2x2 model (N/rad), minimal.
+
+    Elements fitted behind the harmonic analysis' one-revolution window
+    (:func:`controller.highorder.fit_tf`, all with the same window) are realised as G(s) W(s)
+    I with G from their ``g_num``/``g_den`` and one balanced realisation of the window's Pade
+    form per input: the same transfer functions as their ``num``/``den``, with the window's
+    states once per input instead of once per element.
+    """
+    forms = [e.form or {} for row in model.elements for e in row]
+    windows = {(f.get("window_s"), f.get("window_pade_order")) for f in forms}
+    if all("g_num" in f for f in forms) and len(windows) == 1:
+        from .highorder import window_tf
+
+        num = [[list(model.elements[i][j].form["g_num"]) for j in range(2)] for i in range(2)]
+        den = [[list(model.elements[i][j].form["g_den"]) for j in range(2)] for i in range(2)]
+        G = control.minreal(control.ss(control.tf(num, den)), tol=1e-9, verbose=False)
+        T, order = windows.pop()
+        W = control.balred(control.ss(control.tf(*window_tf(T, order))), order)
+        return G * control.append(W, W)
     num = [[list(model.elements[i][j].num) for j in range(2)] for i in range(2)]
     den = [[list(model.elements[i][j].den) for j in range(2)] for i in range(2)]
     return control.minreal(control.ss(control.tf(num, den)), tol=1e-9, verbose=False)

@@ -56,6 +56,16 @@ class ModelConfig:
         Azimuth points per revolution of the wake (divides the steps per revolution); 64: 128
         (with 128 steps per revolution) change the ``vibration`` model's 4/rev loads by at
         most 1.9 %.
+    wake_updates_per_rev : int
+        How often the wake's inflow table is recomputed from the tip-vortex strengths of the
+        last revolution: 4, at every blade passage (the default), or 2 or 1.  Once per
+        revolution breaks the four-blade symmetry: the rotor's response to a flap change then
+        depends on where in the revolution it comes, by up to 57 % of the hub-Fz couplings at
+        80 kt (their step responses for steps half a revolution apart), so that no linear
+        model fits them better than 69-76 %; at every blade passage steps a quarter
+        revolution apart give the same response and the spread within a passage is 3.5-4.9 %
+        (docs/model.md, "Identifying the vibration model").  On the trimmed periodic orbit
+        the table is the same whenever it is computed.
     wake_release_rbar : float
         Release radius of the tip vortices (R).  At the tip, 1.0, so that every span station is
         inboard of its blade's vortex: with the release inboard of the outermost stations
@@ -124,6 +134,7 @@ class ModelConfig:
     stations: tuple[int, int, int] = (12, 4, 10)
     wake_turns: float = 8.0
     wake_azimuths: int = 64
+    wake_updates_per_rev: int = 4
     wake_release_rbar: float = 1.0
     wake_core_chords: float = 0.1
     wake_near_cutoff_rad: float = 0.5235987755982988  # 30 deg
@@ -170,6 +181,9 @@ class ModelConfig:
                 and 2 * self.wake_split_harmonic + 1 < self.wake_azimuths):
             raise ValueError(f"wake_split_harmonic: must be an integer >= 0 below "
                              f"wake_azimuths / 2, got {self.wake_split_harmonic!r}")
+        if self.wake_updates_per_rev not in (1, 2, 4):
+            raise ValueError(f"wake_updates_per_rev: must be 1, 2 or 4, got "
+                             f"{self.wake_updates_per_rev!r}")
         if self.wake_azimuths % 4 or self.wake_azimuths < 8:
             raise ValueError(f"wake_azimuths: a multiple of 4, >= 8, got {self.wake_azimuths!r}")
 

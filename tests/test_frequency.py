@@ -14,7 +14,6 @@ from controller.frequency import (
     element_response,
     frequency_errors,
     model_response,
-    moving_average_response,
     plant_error,
     sine_response,
 )
@@ -55,19 +54,48 @@ def _windowed_fit(num, den, window=16):
                  y_hat=np.zeros(1), form=form)
 
 
-def test_element_response_of_a_windowed_fit_is_zoh_then_moving_average():
-    """The exact sampled form of G(s) behind the 16-sample average, against a simulation of
-    that form driven by a sine (the estimator above, exact to 1e-9)."""
+def _windowed_response(num, den, u, window=16):
+    """G's response through the one-period window, by the identification's own basis."""
+    from controller.highorder import continuous_window
+    from controller.identification import zoh_basis
+
+    X = continuous_window(zoh_basis(np.array(den), u, TS), np.array(den), u, TS, window)
+    b = np.zeros(X.shape[1])
+    b[:len(num)] = np.asarray(num, float)[::-1]
+    return X @ b
+
+
+def test_element_response_of_a_windowed_fit_is_the_windowed_simulation():
+    """Two ways to the same sampled response: the frequency response of ZOH(G/s) differenced
+    over one period, and the time-domain basis of the fits (running integrals) driven by a
+    sine.  Exact (1e-9: the sine estimator's transient and round-off)."""
     num, den = [30.0, 400.0], [1.0, 4.0, 500.0]
     fit = _windowed_fit(num, den)
-    nd, dd, _ = cont2discrete((num, den), TS, "zoh")
     for w in (2.0, 20.0, 40.15 * 1.5):
         u = np.sin(w * TS * np.arange(4000))
-        y = lfilter(np.ones(16) / 16, [1.0], lfilter(nd.ravel(), dd, u))
+        y = _windowed_response(num, den, u)
         assert element_response(fit, [w], TS)[0] == pytest.approx(
             sine_response(u, y, w, TS, 2000), rel=1e-9)
-    # the window's notch at 1/rev: the moving average of exactly one period
-    assert abs(moving_average_response([2 * math.pi / (16 * TS)], TS, 16)[0]) < 1e-14
+    # the window's notch at 1/rev: the average over exactly one period of a 1/rev sine
+    omega = 2 * math.pi / (16 * TS)
+    assert abs(element_response(fit, [omega], TS)[0]) < 1e-12 * abs(
+        element_response(fit, [1.0], TS)[0])
+
+
+def test_continuous_window_against_its_pade_form():
+    """The exact windowed step response against the rational G W with W's delay by its
+    (12, 12) Pade approximation, simulated as one transfer function: within 1e-3 of the peak
+    (the approximation's error above 100 rad/s)."""
+    from controller.highorder import window_tf
+    from controller.identification import simulate_tf
+
+    num, den = np.array([30.0, 400.0]), np.array([1.0, 4.0, 500.0])
+    u = np.where(np.arange(400) >= 20, 1.0, 0.0)
+    exact = _windowed_response(num, den, u)
+    wn, wd = window_tf(16 * TS)
+    rational = simulate_tf(np.polymul(num, wn), np.polymul(den, wd), u, TS)
+    assert np.max(np.abs(exact - rational)) < 1e-3 * np.max(np.abs(exact))
+    assert np.max(np.abs(exact - rational)) > 0.0  # two computations, not one
 
 
 def _model(scale=1.0):
@@ -91,18 +119,19 @@ def test_errors_zero_for_the_model_itself_and_the_size_of_a_gain_error():
         frequency_errors(_model(), rec, (100.0, 200.0))
 
 
-def test_windowed_high_order_fit_keeps_g_for_its_sampled_form():
+def test_windowed_high_order_fit_recovers_g():
+    """Noise-free data of the fits' own form (2 poles behind the window): the poles, G and
+    the rational form are recovered."""
     from controller.highorder import fit_tf
 
     num, den = [30.0, 400.0], [1.0, 4.0, 500.0]
-    nd, dd, _ = cont2discrete((num, den), TS, "zoh")
     u = np.where(np.arange(400) >= 20, 1.0, 0.0)
-    y = lfilter(np.ones(16) / 16, [1.0], lfilter(nd.ravel(), dd, u))
-    fit = fit_tf(u, y, TS, n_poles=2, window=16)
-    assert fit.fit_percent > 99.99  # noise-free data of the model's own form
-    w = np.array([1.0, 10.0, 30.0])
-    want = _ztf(nd.ravel(), dd, w) * moving_average_response(w, TS, 16)
-    assert element_response(fit, w, TS) == pytest.approx(want, rel=1e-4)
+    fit = fit_tf(u, _windowed_response(num, den, u), TS, n_poles=2, window=16)
+    assert fit.fit_percent > 99.99
+    assert np.sort_complex(np.roots(fit.form["g_den"])) == pytest.approx(
+        np.sort_complex(np.roots(den)), rel=1e-6)
+    assert fit.form["g_num"][-1] / fit.form["g_den"][-1] == pytest.approx(400 / 500, rel=1e-6)
+    assert fit.form["rational_fit_percent"] > 99.9  # the Pade form, as the test above
 
 
 def test_paper_rotor_sines_agree_with_its_identified_plant(rotor_fmu, rotor_models):

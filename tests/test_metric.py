@@ -115,9 +115,10 @@ def test_vibration_model_has_its_own_control_pipeline(project):
     assert (plants["model"], plants["metric"]) == ("vibration", "hub")
     cond = plants["conditions"][0]
     assert len(cond["baseline_N"]) == 2 and math.hypot(*cond["baseline_N"]) > 300.0
-    # the designs' plants: 4 poles an element (the couplings fit at 80.8 and 83.4 % here; the
-    # 8-pole fits behind the window, 96-99 %, make less robust designs: docs/model.md)
-    assert plants["element_form"] == {"n_poles": 4, "window": 0}
+    # the designs' plants: 8 poles behind the one-revolution window, every element >= 95 %
+    # (measured 95.2-99.7 % here; 4 poles gave 82.4 % on the Fz_4c <- eta_4s coupling)
+    assert plants["element_form"] == {"n_poles": 8, "window": 16}
+    assert min(e["fit_percent"] for e in cond["elements"]) >= 95.0
     ctrl = json.loads(paths["controller_tuned"].read_text())
     assert (ctrl["model"], ctrl["metric"]) == ("vibration", "hub")
     assert paths["hinf_tuned_fmu"].name == "HinfControllerTuned_vibration.fmu"

@@ -51,12 +51,14 @@ def sub_record(rec: StepRecord, inputs=INPUTS, outputs=OUTPUTS) -> StepRecord:
                       rec.sample_time, baseline=base, metric=rec.metric)
 
 
-def element_form(model: str, sample_time_s: float, high_order: bool = False) -> dict:
-    """How the 2x2 elements are fitted: the paper's 4 poles and 3 zeros (every model, the
-    designs' plants); ``high_order``: 8 poles behind the harmonic analysis' one-revolution
-    window (:func:`controller.highorder.fit_tf`; the vibration model's couplings fit at
-    96-97 % so at 60 kt against 81-83 % with 4 poles, but designs on those plants are less
-    robust to the actuator gain, docs/model.md).  ``sample_time_s`` sets the window."""
+def element_form(model: str, sample_time_s: float, high_order: bool | None = None) -> dict:
+    """How the 2x2 elements are fitted: the paper's 4 poles and 3 zeros, or (``high_order``;
+    by default every model but ``paper``) 8 poles behind the harmonic analysis' one-revolution
+    window (:func:`controller.highorder.fit_tf`: the vibration model's elements fit at 95-99.9 %
+    at 0-100 kt, against 64-98 % with 4 poles; docs/model.md).  ``sample_time_s`` sets the
+    window."""
+    if high_order is None:
+        high_order = model != "paper"
     if not high_order:
         return {"n_poles": 4, "window": 0}
     from fmu_rotor.params import RotorParams
@@ -143,13 +145,14 @@ def plot_singular_values(models, fig_dir: Path, omega_rad_s: float | None = None
 
 def run(fmu_path: Path, speeds, out: Path, fig_dir: Path, progress=print,
         model: str = "paper", metric: str | None = None, background: bool = False,
-        high_order: bool = False) -> dict:
+        high_order: bool | None = None) -> dict:
     """Experiments, fits, JSON and figures; returns the JSON document.
 
     With a ``model`` other than ``paper`` (or a metric not the model's default) the figures
     go to a folder named after them; ``background``: drawn in a forked process
     (:mod:`cosim.plots.background`, joined by its ``wait``); ``high_order``: the elements
-    fitted by :func:`element_form`'s 8 poles behind the one-revolution window.
+    fitted by :func:`element_form`'s 8 poles behind the one-revolution window (default: for
+    every model but ``paper``).
     """
     t0 = time.perf_counter()
     recs = collect(fmu_path, speeds, progress, model=model, metric=metric)

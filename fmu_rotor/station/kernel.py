@@ -61,7 +61,9 @@ CF_PASSAGE = 5
 #: inner radius (m) of the span over which the bound circulation is averaged for the tip-vortex
 #: strength (0: half the radius, the first version's choice)
 CF_GAMMA_R = 6
-N_CF = 7
+#: wake-table updates per revolution (1, 2 or 4; 4: at every blade passage)
+CF_WAKE_UPDATES = 7
+N_CF = 8
 
 # loads: the paper kernel's, then these
 L_GAM = N_LOADS  #: 4 channels: tip-vortex strength of each blade, Gamma / (Omega R^2)
@@ -321,9 +323,10 @@ def rk4_run_v(t0, x, u, op, K, cfg, rs, ws, fl, E, S, ph_D, ph_Minv, ph_m, ph_si
     Like :func:`fmu_rotor.kernel.rk4_run` (rows of ``loads_hist``/``x_hist`` at t0 + k dt), and
     with the wake on (``cfg[CF_WAKE]``) or the blade-passage forcing (``cfg[CF_PASSAGE]``): at
     every wake azimuth (every ``steps_per_rev / Na`` grid steps) the blades' tip-vortex
-    strengths (and the finite-state forcing) are stored in ``G``; with the wake on, at every
-    revolution boundary the table ``wtab`` is recomputed from ``G`` (the last revolution)
-    before the step.
+    strengths (and the finite-state forcing) are stored in ``G``; with the wake on, every
+    ``steps_per_rev / cfg[CF_WAKE_UPDATES]`` grid steps (at every blade passage by default)
+    the table ``wtab`` is recomputed from ``G`` (the strengths of the last revolution, the
+    newest at every azimuth) before the step.
     """
     n = x.shape[0]
     k1 = np.empty(n)
@@ -336,10 +339,12 @@ def rk4_run_v(t0, x, u, op, K, cfg, rs, ws, fl, E, S, ph_D, ph_Minv, ph_m, ph_si
     sample = wake or cfg[CF_PASSAGE] != 0.0
     na = G.shape[1]
     ratio = steps_per_rev // na if na > 0 else 1
+    updates = int(cfg[CF_WAKE_UPDATES])
+    period = steps_per_rev // updates if updates > 0 else steps_per_rev
     for st in range(nsteps):
         t = t0 + st * dt
         kg = k0 + st
-        if wake and kg % steps_per_rev == 0 and kg > 0:
+        if wake and kg % period == 0 and kg > 0:
             update_wake_table(infl, G, wtab, proj, basis)
         x_hist[st, :] = x
         col = (kg // ratio) % na if sample and kg % ratio == 0 else -1

@@ -146,6 +146,7 @@ class StationRotorModel(RotorGrid):
         self.cfg[vkernel.CF_GAMMA_R] = (self.params.R1_m if config.wake_strength_span
                                         == "outboard" else 0.0)
         self.cfg[vkernel.CF_PASSAGE] = float(passage)
+        self.cfg[vkernel.CF_WAKE_UPDATES] = float(config.wake_updates_per_rev)
         if config.inflow == "uniform":
             self.ph_basis = None
             self.n_inflow = 0
