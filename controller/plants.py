@@ -237,13 +237,6 @@ def mimo_json(models: list[MimoModel], records: list[StepRecord]) -> dict:
            "channels": {"outputs": list(outputs), "inputs": list(inputs)},
            "units": {o: ("N.m" if o.startswith("M") else "N") for o in outputs},
            "conditions": []}
-    forms = {(e.form or {}).get("poles", 4) for m in models for row in m.elements for e in row}
-    if forms != {4}:
-        n = max(forms)
-        out["description"] = out["description"].replace(
-            "with 4 poles and 3 zeros", f"with {n} poles and {n - 1} zeros behind the harmonic "
-            "analysis' one-revolution window (num/den: that model with the window's delay by "
-            "its Pade approximation; form: G alone)")
     metric = {r.metric for r in records} - {None}
     if len(metric) > 1:
         raise ValueError(f"records of different metrics: {sorted(metric)}")

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.signal import cont2discrete, lfilter
+from scipy.signal import lfilter
 
 from controller.frequency import (
     FrequencyRecord,
