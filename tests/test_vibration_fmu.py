@@ -130,3 +130,30 @@ def test_elastic_blade_fmu_outputs_and_exact_restore(rotor_fmu):
     with Slave(rotor_fmu, "rigid") as f:  # rigid blades: the tip outputs are zero
         f.initialize(airspeed=100.0 * KNOT)
         assert f.get("tip_flap_1") == 0.0 and f.get("tip_twist_1") == 0.0
+
+
+def test_flap_step_response_keeps_the_four_blade_symmetry(rotor_fmu):
+    """A four-bladed rotor answers a flap step a quarter revolution later with the same
+    harmonics, a quarter revolution later: the wake's inflow table is recomputed at every
+    blade passage.  Recomputed once per revolution (before issue 25's identification work)
+    the hub-Fz couplings of the vibration model at 80 kt differed by 28 % and 40 % of
+    themselves for steps a quarter revolution apart, and no linear model could fit them all
+    better than 69-76 %.  The tolerance, 1e-5 of each element's size, is the drift of the
+    trimmed orbit itself (periodicity defect 1e-7; measured 1.8e-6 of the largest element over
+    the quarter revolution's offset); within a passage (an eighth of a revolution) the
+    responses still differ, by the update's own delay."""
+    from cosim.sim.experiments import run_steps
+
+    a = run_steps(rotor_fmu, 80.0, t_step=0.2, duration=1.6, model="vibration")
+    quarter = 4 * a.sample_time  # 16 communication steps a revolution
+    b = run_steps(rotor_fmu, 80.0, t_step=0.2 + quarter, duration=1.6 + quarter,
+                  model="vibration")
+    c = run_steps(rotor_fmu, 80.0, t_step=0.2 + quarter / 2, duration=1.6 + quarter / 2,
+                  model="vibration")
+    n = a.time.size
+    for inp in ("eta_4c", "eta_4s"):
+        for out in ("Fz_4c", "Fz_4s"):
+            ya, yb, yc = a.y[inp][out], b.y[inp][out][4:4 + n], c.y[inp][out][2:2 + n]
+            size = np.max(np.abs(ya))
+            assert np.max(np.abs(yb - ya)) < 1e-5 * size, (inp, out)
+            assert np.max(np.abs(yc - ya)) > 1e-4 * size  # an eighth: not a symmetry
