@@ -121,6 +121,17 @@ def test_vibration_model_has_its_own_control_pipeline(project):
     assert min(e["fit_percent"] for e in cond["elements"]) >= 95.0
     ctrl = json.loads(paths["controller_tuned"].read_text())
     assert (ctrl["model"], ctrl["metric"]) == ("vibration", "hub")
+    # the sampled loop on its (validated, docs/model.md) plant is stable over the actuator set
+    from controller.hinf import load_controller
+    from controller.plants import load_models
+    from controller.sampled import actuator_set_growth, sampled_plant
+
+    G = sampled_plant(load_models(paths["plants"])[0], cond["elements"][0]["form"]
+                      ["sample_time_s"])
+    K = load_controller(ctrl)
+    growth = [actuator_set_growth(G, K, g, math.radians(ph))
+              for g in (0.5, 1.0, 2.0) for ph in (-60.0, 0.0, 60.0)]
+    assert max(growth) < 0.0, growth
     assert paths["hinf_tuned_fmu"].name == "HinfControllerTuned_vibration.fmu"
     run = run_closed_loop(paths["rotor_fmu"], paths["hinf_tuned_fmu"], 60.0, 6.0, 2.0,
                           model="vibration")
