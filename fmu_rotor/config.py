@@ -215,11 +215,13 @@ VIBRATION = ModelConfig(name="vibration", inflow="peters-he", inflow_harmonics=1
                         blade="elastic")
 #: The ``vibration`` model before the consistent inflow split (issue 25): 15-state Peters-He
 #: forced by the instantaneous blade loads, the wake table minus its fit by the Peters-He
-#: shapes, the tip-vortex strength averaged over r > R/2, 3/2/1 elastic modes.  Kept to
-#: measure against; its 4/rev loads do not converge with the Peters-He harmonics.
+#: shapes, the tip-vortex strength averaged over r > R/2, 3/2/1 elastic modes, the wake table
+#: recomputed once per revolution.  Kept to measure against; its 4/rev loads do not converge
+#: with the Peters-He harmonics.
 VIBRATION_V1 = replace(VIBRATION, name="vibration-v1", inflow_harmonics=4,
                        inflow_radial_power=None, inflow_forcing="instantaneous",
-                       wake_split="shapes", wake_strength_span="half", elastic_modes=(3, 2, 1))
+                       wake_split="shapes", wake_strength_span="half", elastic_modes=(3, 2, 1),
+                       wake_updates_per_rev=1)
 
 #: Named models: the two models and each sub-model of ``vibration`` alone (on the paper model).
 MODELS = {
