@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,3 +25,11 @@ def one_line_error(r: subprocess.CompletedProcess, command: str, *words: str) ->
     for w in words:
         assert w in lines[0], (w, lines[0])
     return lines[0]
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` of a child that is sent SIGINT: the default disposition, so that Python
+    turns it into KeyboardInterrupt.  A test run started as a background job of a
+    non-interactive shell has SIGINT ignored, the child inherits that, and Python then leaves
+    it ignored (as a background job should)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

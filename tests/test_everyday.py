@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from obc_cli import obc, one_line_error
+from obc_cli import default_sigint, obc, one_line_error
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -194,7 +194,7 @@ def test_ctrl_c_is_honoured_in_every_phase_of_compare(project, delay_s):
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "compare", "--speeds", "60",
                              "100", "--duration", "30", "--engage", "1"], cwd=project, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=default_sigint)
     try:
         time.sleep(delay_s)
         if proc.poll() is None:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from obc_cli import obc, one_line_error
+from obc_cli import default_sigint, obc, one_line_error
 
 from cosim.sim.master import CoSimError, read_log, run_closed_loop
 
@@ -95,7 +95,8 @@ def test_ctrl_c_stops_the_run_cleanly(project):
     # 2000 s would take about 25 s here: it is interrupted long before its end
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "--duration", "2000"],
                             cwd=project, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=default_sigint)
     try:
         t0 = time.monotonic()
         while time.monotonic() - t0 < 60:
@@ -135,7 +136,8 @@ def test_ctrl_c_during_a_local_campaign(project):
     proc = subprocess.Popen([sys.executable, "-u", "-m", "cosim.cli", "campaign", "--speeds",
                              *speeds, "--duration", "2", "--engage", "1", "--workers", "1"],
                             cwd=project, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=default_sigint)
     try:
         for line in proc.stdout:
             if "kt done" in line:
