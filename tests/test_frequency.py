@@ -136,9 +136,11 @@ def test_windowed_high_order_fit_recovers_g():
 
 def test_paper_rotor_sines_agree_with_its_identified_plant(rotor_fmu, rotor_models):
     """The paper model at 60 kt, 1-20 rad/s: its 4-pole step fits (98-99 %) are within 5 % of
-    the plant's largest gain of the rotor's sine responses.  Not closer: the step switches
-    the flap on at one azimuth, which biases the small diagonal elements (8 % of the
-    couplings) by up to 30 % of themselves, 2.4 % of the plant; the sines do not."""
+    the plant's largest gain of the rotor's sine responses (measured 2.4 %).  Not closer: the
+    small diagonal elements (8 % of the couplings) of the step fits differ between 4c and 4s
+    by up to 30 % of themselves at 8-20 rad/s, while the sines give equal diagonals (to five
+    digits, for 0.05-1 deg) and the steps do not depend on when in the revolution they come;
+    the cause is not identified here (docs/model.md)."""
     from cosim.sim.experiments import run_sines
 
     m = next(m for m in rotor_models if m.speed_kt == 60.0)
