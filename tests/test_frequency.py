@@ -178,3 +178,13 @@ def test_validation_study_document_table_and_figure(rotor_fmu, tmp_path):
     assert len(table) == 2 + len(forms) and all("60" in row for row in table[2:])
     assert (tmp_path / "plant_frequency_paper_60kt.png").stat().st_size > 10_000
     assert len(lines_seen) == 1 and "60 kt" in lines_seen[0]
+
+
+@pytest.mark.parametrize("speeds, words", [([], "at least one"), ([300.0], "0..200 kt"),
+                                           ([20.0, 20.0], "only once")])
+def test_validate_plants_refuses_bad_speeds_before_building(tmp_path, speeds, words):
+    import cosim
+
+    with pytest.raises(cosim.UsageError, match=words):
+        cosim.validate_plants(speeds, build=tmp_path / "build")
+    assert not (tmp_path / "build").exists()

@@ -330,10 +330,12 @@ def validate_plants(speeds_kt=(20.0, 60.0), model: str = "vibration",
         metric = resolve_metric(metric, model)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    speeds = [float(v) for v in ([speeds_kt] if isinstance(speeds_kt, (int, float))
-                                 else speeds_kt)]
-    if not speeds or not all(0.0 <= v <= 150.0 for v in speeds):
-        raise UsageError(f"speeds_kt: airspeeds in 0-150 kt, got {speeds_kt!r}")
+    from cosim import checks
+
+    speeds = checks.speeds([float(v) for v in ([speeds_kt] if isinstance(speeds_kt, (int, float))
+                                               else speeds_kt)], "speeds_kt")
+    if not speeds:
+        raise UsageError("speeds_kt: at least one airspeed [kt]")
     pipe = pipeline(build, progress, figures, model=model, metric=metric)
     pipe.ensure(["rotor_fmu"])
     out = Path(out) if out is not None else Path(build) / f"plant_validation_{model}.json"
