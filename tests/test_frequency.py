@@ -165,11 +165,11 @@ def test_validation_study_document_table_and_figure(rotor_fmu, tmp_path):
     lines_seen = []
     doc = validation.run(rotor_fmu, [60.0], tmp_path / "v.json", model="paper",
                          omegas_rad_s=(1.0, 8.0, 30.0), figures=tmp_path,
-                         progress=lines_seen.append)
+                         progress=lines_seen.append, forms=("4-pole",))  # 8 poles: above
     saved = json.loads((tmp_path / "v.json").read_text())
     assert saved["speeds"] == doc["speeds"] and saved["metric"] == "eq10"
     forms = doc["speeds"][0]["forms"]
-    assert set(forms) == set(validation.FORMS)
+    assert set(forms) == {"4-pole"}
     for f in forms.values():
         assert len(f["fit_percent"]) == 4 and min(f["fit_percent"]) > 90.0
         assert f["plant_loop_band"][0] < 5.0  # as the test above, in 0-12 rad/s

@@ -36,9 +36,9 @@ FORMS = {"4-pole": False, "8-pole + window": True}
 
 def run(fmu_path: Path, speeds, out: Path, *, model: str = "vibration",
         metric: str | None = None, omegas_rad_s=SINE_OMEGAS_RAD_S,
-        figures: Path | None = None, progress=print) -> dict:
+        figures: Path | None = None, progress=print, forms=tuple(FORMS)) -> dict:
     """Step fits and sine experiments at ``speeds``; writes ``out`` (and a figure per speed
-    in ``figures``).
+    in ``figures``).  ``forms``: the names of :data:`FORMS` fitted and compared.
 
     Returns
     -------
@@ -60,8 +60,8 @@ def run(fmu_path: Path, speeds, out: Path, *, model: str = "vibration",
         doc["metric"] = fr.metric
         entry = {"speed_kt": float(v), "forms": {}}
         models = {}
-        for name, high in FORMS.items():
-            form = element_form(model, rec.sample_time, high)
+        for name in forms:
+            form = element_form(model, rec.sample_time, FORMS[name])
             m = identify([rec], n_poles=form["n_poles"], window=form["window"])[0]
             models[name] = m
             entry["forms"][name] = {
