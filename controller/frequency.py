@@ -87,32 +87,17 @@ def sine_response(u: np.ndarray, y: np.ndarray, omega: float, Ts: float,
     return (cy[0] + 1j * cy[1]) / (cu[0] + 1j * cu[1])
 
 
-def zoh_response(num, den, omega, Ts: float) -> np.ndarray:
-    """Response of the exact zero-order-hold discretisation of ``num/den`` (in s)."""
-    import control
-
-    Gd = control.c2d(control.tf(list(num), list(den)), Ts, "zoh")
-    z = np.exp(1j * np.asarray(omega, float) * Ts)
-    return np.asarray(Gd(z), complex).reshape(-1)
-
-
 def element_response(fit: TFFit, omega, Ts: float) -> np.ndarray:
-    """The sampled response of one identified element at ``z = exp(j omega Ts)``.
+    """The sampled response of one identified element at ``z = exp(j omega Ts)``: that of its
+    exact sampled realisation (:func:`controller.sampled.sampled_element`: for a higher-order
+    fit behind the harmonic analysis' window, the ZOH response of G(s)/s differenced over the
+    window's samples; for any other element, the 4-pole fits that absorb the window in their
+    poles, the ZOH of ``num/den``)."""
+    from .sampled import sampled_element
 
-    A higher-order fit with the harmonic analysis' window
-    (:func:`controller.highorder.fit_tf`: ``form`` has ``g_num``/``g_den``) is its exact
-    sampled form: the one-period average of G's response to the held input, i.e. the ZOH
-    response of G(s)/s differenced over the ``window`` samples of one period,
-    ``(1 - z^-window) / (window Ts)``.  Any other element (the 4-pole fits, which absorb the
-    window in their poles) is the ZOH response of ``num/den``.
-    """
-    form = fit.form or {}
-    if "g_num" in form:
-        n = int(form["window_samples"])
-        z = np.exp(1j * np.asarray(omega, float) * Ts)
-        integral = zoh_response(form["g_num"], np.polymul(form["g_den"], [1.0, 0.0]), omega, Ts)
-        return integral * (1.0 - z ** -n) / (n * Ts)
-    return zoh_response(fit.num, fit.den, omega, Ts)
+    E = sampled_element(fit, Ts)
+    z = np.exp(1j * np.asarray(omega, float) * Ts)
+    return np.asarray(E(z), complex).reshape(-1)
 
 
 def model_response(model: MimoModel, omega, Ts: float) -> np.ndarray:

@@ -155,7 +155,7 @@ def fit_tf(u: np.ndarray, y: np.ndarray, Ts: float, *, n_poles: int = 8, window:
     num = b[::-1]
     form = {"poles": n_poles, "window_samples": int(window) if window > 1 else 0}
     if window > 1:  # the stored rational model: G(s) W(s), its own fit said beside
-        # G itself, for the exact sampled form (controller.frequency.element_response)
+        # G itself, for the exact sampled form (controller.sampled.sampled_element)
         form.update(g_num=num.tolist(), g_den=den.tolist(), sample_time_s=Ts,
                     window_kind="continuous")
         wn, wd = window_tf(window * Ts)

@@ -75,20 +75,21 @@ def plant(model: MimoModel) -> control.StateSpace:
     form per input: the same transfer functions as their ``num``/``den``, with the window's
     states once per input instead of once per element.
     """
+    def realise(num_of, den_of) -> control.StateSpace:
+        num = [[list(num_of(model.elements[i][j])) for j in range(2)] for i in range(2)]
+        den = [[list(den_of(model.elements[i][j])) for j in range(2)] for i in range(2)]
+        return control.minreal(control.ss(control.tf(num, den)), tol=1e-9, verbose=False)
+
     forms = [e.form or {} for row in model.elements for e in row]
     windows = {(f.get("window_s"), f.get("window_pade_order")) for f in forms}
     if all("g_num" in f for f in forms) and len(windows) == 1:
         from .highorder import window_tf
 
-        num = [[list(model.elements[i][j].form["g_num"]) for j in range(2)] for i in range(2)]
-        den = [[list(model.elements[i][j].form["g_den"]) for j in range(2)] for i in range(2)]
-        G = control.minreal(control.ss(control.tf(num, den)), tol=1e-9, verbose=False)
+        G = realise(lambda e: e.form["g_num"], lambda e: e.form["g_den"])
         T, order = windows.pop()
         W = control.balred(control.ss(control.tf(*window_tf(T, order))), order)
         return G * control.append(W, W)
-    num = [[list(model.elements[i][j].num) for j in range(2)] for i in range(2)]
-    den = [[list(model.elements[i][j].den) for j in range(2)] for i in range(2)]
-    return control.minreal(control.ss(control.tf(num, den)), tol=1e-9, verbose=False)
+    return realise(lambda e: e.num, lambda e: e.den)
 
 
 @dataclass

@@ -64,8 +64,8 @@ def identify(records: list[StepRecord], progress=None, n_poles: int = 4,
 
     Element [row][col] maps input ``INPUTS[col]`` to output ``OUTPUTS[row]``.  The default
     is the paper's form, 4 poles and 3 zeros (MATLAB ``tfest(data, 4)``); other ``n_poles``
-    or a ``window`` (the samples of the harmonic analysis' moving average) fit each element
-    by :func:`controller.highorder.fit_tf`.
+    or a ``window`` (the samples of the harmonic analysis' one-revolution window) fit each
+    element by :func:`controller.highorder.fit_tf`.
     """
     if (n_poles, window) != (4, 0):
         return _identify_high_order(records, progress, n_poles, window)

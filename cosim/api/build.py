@@ -337,10 +337,10 @@ def validate_plants(speeds_kt=(20.0, 60.0), model: str = "vibration",
     if not speeds:
         raise UsageError("speeds_kt: at least one airspeed [kt]")
     pipe = pipeline(build, progress, figures, model=model, metric=metric)
-    pipe.ensure(["rotor_fmu"])
+    fmu = pipe.ensure(["rotor_fmu"])["rotor_fmu"]
     out = Path(out) if out is not None else Path(build) / f"plant_validation_{model}.json"
     try:
-        return validation.run(Path(build) / "EC145Rotor.fmu", speeds, out, model=model,
+        return validation.run(fmu, speeds, out, model=model,
                               metric=metric, omegas_rad_s=omegas_rad_s or SINE_OMEGAS_RAD_S,
                               figures=pipe.figures, progress=progress or silent)
     except ValueError as exc:

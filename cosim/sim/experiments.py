@@ -5,10 +5,13 @@ input run from that same state: a step in the input (the others held at zero), t
 restored for the next input.  The outputs are recorded at every communication point, unbiased
 by their trimmed values.  By default the paper's 2x2 (steps in eta_4c, eta_4s; Fz_4c, Fz_4s
 recorded); ``inputs=MIMO_INPUTS, outputs=MIMO_OUTPUTS`` runs the all-loads 10x6 experiments.
+:func:`run_sines` drives the same way (:func:`trimmed`, :func:`drive`) with one sine per input
+and frequency, for the frequency-response validation of the identified plants.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -32,6 +35,37 @@ def check_variables(slave: Slave, inputs, outputs) -> None:
                        "rebuild the FMU with 'obc build-fmus')")
 
 
+@contextlib.contextmanager
+def trimmed(fmu_path, tag: str, speed_kt: float, model: str, inputs, outputs, substeps: int):
+    """The rotor FMU initialised (trimmed) at ``speed_kt``: ``(slave, Ts, state)`` with ``Ts``
+    the sample time of ``substeps`` integration steps and ``state`` the saved trimmed state
+    (freed on exit)."""
+    with Slave(fmu_path, tag) as s:
+        check_variables(s, inputs, outputs)
+        s.initialize(airspeed=speed_kt * KNOT, **({} if model == "paper" else {"model": model}))
+        Ts = substeps * s.get("integrator_step")
+        state = s.fmu.getFMUstate()
+        try:
+            yield s, Ts, state
+        finally:
+            s.fmu.freeFMUstate(state)
+
+
+def drive(s: Slave, state, inputs, name: str, u: np.ndarray, Ts: float, outputs) -> np.ndarray:
+    """From the saved ``state`` with every input at zero, hold ``u[k]`` on input ``name`` over
+    each step of ``Ts``; the outputs (K, len(outputs)) at ``t_k = k Ts`` (row 0 before the
+    first step)."""
+    s.fmu.setFMUstate(state)
+    s.set(**dict.fromkeys(inputs, 0.0))
+    rec = np.empty((u.size, len(outputs)))
+    rec[0] = s.get_reals(outputs)
+    for k in range(u.size - 1):
+        s.set(**{name: u[k]})
+        s.step(k * Ts, Ts)
+        rec[k + 1] = s.get_reals(outputs)
+    return rec
+
+
 def run_steps(fmu_path, speed_kt: float, *, amplitude_rad: float = math.radians(1.0),
               t_step: float = 0.2, duration: float = 4.0, substeps: int = 4,
               model: str = "paper", inputs=INPUTS, outputs=OUTPUTS,
@@ -48,29 +82,17 @@ def run_steps(fmu_path, speed_kt: float, *, amplitude_rad: float = math.radians(
     metric = resolve_metric(metric, model)
     inputs, logical = list(inputs), list(outputs)
     outputs = list(rotor_names(logical, metric))
-    with Slave(fmu_path, f"ident_{speed_kt:g}kt") as s:
-        check_variables(s, inputs, outputs)
-        s.initialize(airspeed=speed_kt * KNOT, **({} if model == "paper" else {"model": model}))
-        Ts = substeps * s.get("integrator_step")
+    with trimmed(fmu_path, f"ident_{speed_kt:g}kt", speed_kt, model, inputs, outputs,
+                 substeps) as (s, Ts, state):
         K = int(round(duration / Ts)) + 1
         k_step = int(round(t_step / Ts))
         time = Ts * np.arange(K)
         u = np.where(np.arange(K) >= k_step, amplitude_rad, 0.0)
         bias = dict(zip(outputs, s.get_reals(outputs)))
-        state = s.fmu.getFMUstate()
-        zero = dict.fromkeys(inputs, 0.0)
         y = {}
         for name in inputs:
-            s.fmu.setFMUstate(state)
-            s.set(**zero)
-            rec = np.empty((K, len(outputs)))
-            rec[0] = s.get_reals(outputs)
-            for k in range(K - 1):
-                s.set(**{name: u[k]})
-                s.step(time[k], Ts)
-                rec[k + 1] = s.get_reals(outputs)
+            rec = drive(s, state, inputs, name, u, Ts, outputs)
             y[name] = {lo: rec[:, j] - bias[o] for j, (lo, o) in enumerate(zip(logical, outputs))}
-        s.fmu.freeFMUstate(state)
     return StepRecord(speed_kt, time, u, y, amplitude_rad, k_step * Ts, Ts,
                       baseline={lo: float(bias[o]) for lo, o in zip(logical, outputs)},
                       metric=metric)
@@ -113,32 +135,20 @@ def run_sines(fmu_path, speed_kt: float, omegas_rad_s=SINE_OMEGAS_RAD_S, *,
         raise ValueError("omegas_rad_s: one or more frequencies > 0 [rad/s]")
     H = np.empty((omegas.size, len(logical), len(inputs)), complex)
     total, done = omegas.size * len(inputs), 0
-    with Slave(fmu_path, f"sines_{speed_kt:g}kt") as s:
-        check_variables(s, inputs, outputs)
-        s.initialize(airspeed=speed_kt * KNOT, **({} if model == "paper" else {"model": model}))
-        Ts = substeps * s.get("integrator_step")
+    with trimmed(fmu_path, f"sines_{speed_kt:g}kt", speed_kt, model, inputs, outputs,
+                 substeps) as (s, Ts, state):
         if np.any(omegas * Ts >= math.pi):
             raise ValueError(f"omegas_rad_s: must be below the Nyquist frequency "
                              f"{math.pi / Ts:.4g} rad/s of the communication step")
-        state = s.fmu.getFMUstate()
-        zero = dict.fromkeys(inputs, 0.0)
         for j, name in enumerate(inputs):
             for k_w, w in enumerate(omegas):
                 settle = int(round(max(settle_s, 8 * 2 * math.pi / w) / Ts))
                 K = settle + int(round(max(4.0, periods * 2 * math.pi / w) / Ts))
                 u = amplitude_rad * np.sin(w * Ts * np.arange(K))
-                s.fmu.setFMUstate(state)
-                s.set(**zero)
-                y = np.empty((K, len(outputs)))
-                y[0] = s.get_reals(outputs)
-                for k in range(K - 1):
-                    s.set(**{name: u[k]})
-                    s.step(k * Ts, Ts)
-                    y[k + 1] = s.get_reals(outputs)
+                y = drive(s, state, inputs, name, u, Ts, outputs)
                 H[k_w, :, j] = sine_response(u, y, w, Ts, settle)
                 done += 1
                 if progress is not None:
                     progress(done, total)
-        s.fmu.freeFMUstate(state)
     return FrequencyRecord(speed_kt, omegas, H, Ts, amplitude_rad, tuple(inputs),
                            tuple(logical), metric)
